@@ -99,6 +99,10 @@ void bind_mrcs(nb::module_ &m) {
                      D(Mrcs, unreached_exact))
         .def_prop_ro("matrix_bytes", [](const Mrcs &s) { return s.reduced().bytes(); })
         .def_prop_ro("row_rays", &Mrcs::row_rays)
+        .def_prop_ro("rows_done", &Mrcs::rows_done, D(Mrcs, rows_done))
+        .def_prop_ro("row_reach",
+                     [](const Mrcs &s) { return owned_array(std::vector(s.row_reach()), {s.row_reach().size()}); },
+                     nb::rv_policy::automatic, D(Mrcs, row_reach))
         .def_prop_ro("representatives",
                      [](const Mrcs &s) {
                          std::vector<uint32_t> light;

@@ -75,11 +75,15 @@ constexpr const char *doc_cluster_by_sampling = "Clustering by sampling of the n
 constexpr const char *doc_split_clusters = "Divide and conquer: split the costliest clusters until there are `target`.";
 constexpr const char *doc_cluster_columns = "The combined clustering (sampling, then splitting); zero columns get -1.";
 constexpr const char *doc_Mrcs = "Matrix row-column sampling (Hašan 2007) for a whole image.";
+constexpr const char *doc_Mrcs_rows_done =
+    "True once the rows are sampled (and clustered): the batches fill_rays gives from then on are columns.";
+constexpr const char *doc_Mrcs_row_reach =
+    "Per light: how many sampled rows receive it even unshadowed (uint32).";
 constexpr const char *doc_Mrcs_reduced_matrix = "The reduced matrix as (lights, rows) float32: numpy row j is ρj.";
 constexpr const char *doc_Mrcs_cluster_of = "Cluster of each light (-1: zero column, in no cluster).";
 constexpr const char *doc_Mrcs_zero_clusters =
     "Clusters kept for the lights that reached no sampled row (each with a representative).";
 constexpr const char *doc_Mrcs_unreached_exact =
-    "Zero columns no row received even unshadowed, each its own exact column (mrcs.h).";
+    "Sparse lights (few sampled rows receive them even unshadowed), each its own exact column (mrcs.h).";
 constexpr const char *doc_Mrcs_representatives = "(light index, weight) of each cluster's representative.";
 constexpr const char *doc_Mrcs_times = "Wall-clock seconds of the rows (with tracing), clustering and columns phases.";

@@ -157,18 +157,30 @@ void Mrcs::finish_rows() {
     } else {
         const std::vector<double> norms = column_norms(reduced_);
         const size_t zero = size_t(std::count(norms.begin(), norms.end(), 0.0));
-        // Lights at most kSparseRows rows receive even unshadowed: their own exact columns, up
-        // to the evaluation budget (mrcs.h); the other zero columns share the kept runs.
+        // Sparse lights, fewest reached rows first: their own exact columns within the ray and
+        // evaluation budgets (mrcs.h); the other zero columns share the kept runs.
         std::vector<uint8_t> exact(num_lights, 0);
         std::vector<Representative> exact_reps;
         const double max_exact = kUnreachedEvaluations *
                                  (double(rows_.size()) * double(num_lights) + double(columns_) * double(gather_.size())) /
                                  double(std::max<size_t>(gather_.size(), 1));
-        for (size_t j = 0; j < num_lights && double(exact_reps.size()) < max_exact; ++j) {
-            if (row_reach_[j] <= kSparseRows && luminance(lights_.power(j)) > 0.f) {
-                exact[j] = 1;
-                exact_reps.push_back({uint32_t(j), 1.f});
-            }
+        std::vector<uint32_t> by_reach(num_lights);
+        std::iota(by_reach.begin(), by_reach.end(), 0u);
+        std::stable_sort(by_reach.begin(), by_reach.end(),
+                         [&](uint32_t a, uint32_t b) { return row_reach_[a] < row_reach_[b]; });
+        // Σ (k + 1)·gather/rows ≤ kSparseRays·columns·gather, in units of gather/rows.
+        const double ray_budget = kSparseRays * double(columns_) * double(rows_.size());
+        double rays = 0.0;
+        for (uint32_t j : by_reach) {
+            if (double(exact_reps.size()) >= max_exact) break;
+            const uint32_t reach = row_reach_[j];
+            if (reach > kSparseRows &&
+                (double(reach) > kSparseShare * double(rows_.size()) || rays + reach + 1.0 > ray_budget))
+                break;
+            if (!(luminance(lights_.power(j)) > 0.f)) continue;
+            exact[j] = 1;
+            exact_reps.push_back({uint32_t(j), 1.f});
+            rays += reach + 1.0;
         }
         size_t exact_zero = 0;
         for (size_t j = 0; j < num_lights; ++j) {

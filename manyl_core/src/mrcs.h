@@ -42,13 +42,21 @@ class Mrcs final : public ShadowRayClient {
 public:
     /// `rows`: indices of the sampled gather points. With `columns` ≥ the number of lights,
     /// every light is its own cluster of weight 1 (zero columns included): the exhaustive sum.
-    /// A light that at most kSparseRows sampled rows receive even unshadowed (a narrow beam, a
-    /// spot between the rows) is its own exact column, beyond `columns`, while those columns'
-    /// light evaluations stay below kUnreachedEvaluations × the evaluations MRCS makes anyway
-    /// (rows × lights + columns × gather points): its reduced column tells the clustering
-    /// nothing, and it costs a ray only where it reaches (evaluations where it does not are
-    /// far cheaper than rays).
+    /// Sparse lights are exact columns of their own, beyond `columns`: a light that at most
+    /// kSparseRows sampled rows receive even unshadowed (a narrow beam, a spot between the
+    /// rows), then, fewest reached rows first, lights reaching at most kSparseShare of the rows
+    /// while their estimated rays — a light reaching k of R rows lights about (k + 1)/R of the
+    /// gather points — stay within kSparseRays × the clustered columns' (columns × gather
+    /// points; ground and box at spread 60°, 64/64: relative RMSE 1.4–2.5 % at 1×, 1.2–1.4 %
+    /// at 2×, 0.45–0.61 % at 4×, where 180° gives 0.80–0.87 %, tests/stress/test_scenes.py::test11b); all while
+    /// those columns' light evaluations stay below kUnreachedEvaluations × the evaluations MRCS
+    /// makes anyway (rows × lights + columns × gather points). A few rows tell the clustering
+    /// little about a light that lights a few pixels between them (two beams through the same
+    /// two rows look alike and light different pixels), and its exact column costs a ray only
+    /// where it reaches (evaluations where it does not are far cheaper than rays).
     static constexpr uint32_t kSparseRows = 1;
+    static constexpr double kSparseShare = 0.5;
+    static constexpr double kSparseRays = 4.0;
     static constexpr double kUnreachedEvaluations = 8.0;
     Mrcs(const PointLights &lights, const GatherPoints &gather, const Materials &materials,
          const ShadingOptions &options, std::vector<uint32_t> rows, size_t columns, uint64_t seed);
@@ -61,6 +69,10 @@ public:
     const std::vector<Representative> &representatives() const { return reps_; }
     const MrcsTimes &times() const { return times_; }
     uint64_t row_rays() const { return row_rays_; }
+    /// True once the rows are done: the next fill_rays batches are columns.
+    bool rows_done() const { return phase_ != Phase::kRows; }
+    /// Per light: the sampled rows that receive it even unshadowed (evaluate_light nonzero).
+    const std::vector<uint32_t> &row_reach() const { return row_reach_; }
 
 private:
     enum class Phase { kRows, kColumns, kDone };

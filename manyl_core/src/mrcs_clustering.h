@@ -36,7 +36,7 @@ struct Clustering {
     size_t count = 0;
     size_t zero_columns = 0;
     size_t zero_clusters = 0;  ///< clusters kept for the zero columns (mrcs.cpp, keep_zero_columns)
-    size_t unreached_exact = 0;  ///< zero columns no row received unshadowed, each its own exact column (mrcs.h)
+    size_t unreached_exact = 0;  ///< sparse lights (few rows receive them unshadowed), each its own exact column (mrcs.h)
 };
 
 /// ‖ρj‖ of every column, in double.

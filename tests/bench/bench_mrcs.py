@@ -2,6 +2,14 @@
 
     python3 build.py bench mrcs [--size 512] [--lights 100000] [--rows 300] [--columns 900]
                                 [--clamp 100] [--repeats 3] [--exhaustive-pixels 2000]
+                                [--slices auto|1|N]
+    python3 build.py bench mrcs --scene local [--repeats 3] [--slices auto,1]
+
+`--scene local` (issue 13, target 5): tests/scenes.py local_lights(160, 120) — 4,096 small
+coloured point lights over a 40 m floor among 49 objects, direct light — against the exhaustive
+method on every gather point, timed in the same run (medians of --exhaustive-repeats), MRCS per
+--slices value (auto = the default rule, methods.choose_slices) for seeds 0..--repeats-1: relative
+RMSE, mean relative error, image mean, time and the ratio to exhaustive's, then the medians.
 
 The Cornell box (tests/scenes.py) lit by ~100k point lights: its area light's samples and
 one-bounce VPLs, half each, from the engine's light generation (cornell_lights.py). MRCS renders the
@@ -86,7 +94,13 @@ def main(argv=None) -> int:
     ap.add_argument("--exhaustive-repeats", type=int, default=3)
     ap.add_argument("--exhaustive-pixels", type=int, default=2000)
     ap.add_argument("--seed", type=int, default=0, help="seed of the lights and the pixel subset")
+    ap.add_argument("--scene", choices=("cornell", "local"), default="cornell")
+    ap.add_argument("--slices", default=None,
+                    help="MRCS slicing: auto (the default rule), 1 (one image-wide clustering) or a count; "
+                         "comma-separated for several (local: default auto,1; cornell: auto)")
     args = ap.parse_args(argv)
+    if args.scene == "local":
+        return local_main(args)
 
     # The lights are made once, from the lit box; both methods render them on the unlit box, so
     # that every MRCS seed renders the exhaustive reference's light set.
@@ -97,7 +111,7 @@ def main(argv=None) -> int:
     print(f"Cornell box {args.size}×{args.size}, {len(lights)} lights: {len(direct)} area-light samples "
           f"(power {direct.power().astype(np.float64).sum(0).round(4)} W, area light {expected.round(4)} W) "
           f"+ {len(lights) - len(direct)} one-bounce VPLs (cornell_lights.py)")
-    print(f"rows {args.rows}, columns {args.columns}, clamp {args.clamp} (cos/d² bound of oriented "
+    print(f"rows {args.rows}, columns {args.columns}, slices {args.slices or 'auto'}, clamp {args.clamp} (cos/d² bound of oriented "
           f"lights, 1/m², the same for both methods); "
           f"{args.repeats} MRCS runs, {args.exhaustive_repeats} exhaustive runs")
 
@@ -114,7 +128,7 @@ def main(argv=None) -> int:
     runs = []
     for seed in range(args.repeats):
         settings = RenderSettings(indirect=False, method="mrcs", rows=args.rows, columns=args.columns,
-                                  clamp=args.clamp, seed=seed)
+                                  clamp=args.clamp, seed=seed, mrcs_slices=slice_count(args.slices or "auto"))
         (direct, indirect), seconds, stats = run_mrcs(scene, lights, settings)
         image, ref = direct[pixels] + indirect[pixels], reference[0] + reference[1]
         runs.append({"seconds": seconds, "stats": stats, "rmse": relative_rmse(image, ref),
@@ -122,6 +136,64 @@ def main(argv=None) -> int:
                      "rmse_direct": relative_rmse(direct[pixels], reference[0]),
                      "rmse_indirect": relative_rmse(indirect[pixels], reference[1])})
     report(args, runs, ex_times, ex_points)
+    return 0
+
+
+def slice_count(text: str) -> int:
+    """RenderSettings.mrcs_slices of a --slices value: 'auto' is 0."""
+    return 0 if text == "auto" else int(text)
+
+
+def local_main(args) -> int:
+    """MRCS against exhaustive on the local-lights scene, every gather point (module docstring)."""
+    from manyl_core.methods import REGISTRY, MethodContext
+    from scenes import local_lights
+    from stats import mean_relative_error as mre
+    from manyl_core.lights import generate_lights
+    scene = local_lights(160, 120)
+    tracer = Tracer(scene.vertices, scene.triangles)
+    lights, _ = generate_lights(scene, RenderSettings(), tracer)
+    full = gather_points(scene, tracer)
+    gather = full.subset(np.flatnonzero(full.hit))
+    core = core_gather(gather)
+
+    def shade(settings):
+        options = shading_options(scene, settings)
+        ctx = MethodContext(lights=lights, core_lights=lights.to_core(), materials=make_materials(scene),
+                            options=options, settings=settings, glossy=False,
+                            image_size=(scene.camera.width, scene.camera.height))
+        method = REGISTRY[settings.method]
+        t0 = time.perf_counter()
+        client = method.client_for(ctx, gather, core)
+        drive(client, tracer.visible)
+        seconds = time.perf_counter() - t0
+        method.finish(ctx, client)
+        return np.asarray(client.direct, np.float64) + np.asarray(client.indirect, np.float64), seconds, ctx.stats
+
+    print(f"local_lights 160×120: {len(lights)} lights ({int(np.sum(lights.kind == 0))} point lights, the rest "
+          f"the world), {len(gather)} gather points, direct light; rows {args.rows}, columns {args.columns}")
+    ex_times = []
+    for _ in range(args.exhaustive_repeats):
+        ref, seconds, _ = shade(RenderSettings(indirect=False, method="exhaustive", clamp=None))
+        ex_times.append(seconds)
+    ex = statistics.median(ex_times)
+    print(f"exhaustive: median {ex:.2f} s of {[round(t, 2) for t in ex_times]}")
+    print("  slices   seed  rel RMSE  mean rel  image mean  seconds  vs exhaustive  (chosen slices)")
+    for spec in (args.slices or "auto,1").split(","):
+        runs = []
+        for seed in range(args.repeats):
+            s = RenderSettings(indirect=False, method="mrcs", rows=args.rows, columns=args.columns, clamp=None,
+                               seed=seed, mrcs_slices=slice_count(spec))
+            img, seconds, stats = shade(s)
+            r = {"rmse": relative_rmse(img, ref), "mre": mre(img[:, None], ref[:, None]),
+                 "bias": float(luminance(img).mean() / luminance(ref).mean() - 1.0), "s": seconds}
+            runs.append(r)
+            print(f"  {spec:>6s}  {seed:5d}  {100 * r['rmse']:6.2f} %  {100 * r['mre']:6.2f} %  "
+                  f"{100 * r['bias']:+7.2f} %  {seconds:7.2f}  {ex / seconds:6.2f}× faster  "
+                  f"({stats['mrcs']['slices']}; {stats['mrcs'].get('slices_auto', {}).get('reason', '')})")
+        med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+        print(f"  {spec:>6s} median {100 * med['rmse']:6.2f} %  {100 * med['mre']:6.2f} %  {100 * med['bias']:+7.2f} %  "
+              f"{med['s']:7.2f}  {ex / med['s']:6.2f}× faster")
     return 0
 
 
@@ -152,7 +224,8 @@ def report(args, runs, ex_times, ex_points) -> None:
         f"{p} {split[p]:.2f} s ({100 * split[p] / total:.0f} %)" for p in phases) +
         f"; dominated by {max(split, key=split.get)}")
     print(f"  rays: rows {m['row_rays']:,}, columns {m['column_rays']:,}; clusters {m['clusters']}, "
-          f"zero columns {m['zero_columns']}")
+          f"zero columns {m['zero_columns']}; slices {m['slices']} "
+          f"({m.get('slices_auto', {}).get('reason', 'set')})")
     per_light = m["matrix_bytes"] / runs[0]["stats"]["lights"]
     print(f"  reduced matrix (float32 luminance): {m['matrix_bytes'] / 1e6:.1f} MB = {per_light:.0f} B "
           f"per light; at 1M lights {per_light * 1e6 / 1e9:.2f} GB")

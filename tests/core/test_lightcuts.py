@@ -315,7 +315,7 @@ def test10_every_render_measures_its_own_error(scene_name):
         refs[spp] = ex.passes["Direct"] + ex.passes["Indirect"]
     seen = ex.passes["Depth"][..., 0] < 1e9
     for kw in (dict(method="lightcuts", estimate_depth=0), dict(method="lightcuts", error_rule="pixel"),
-               dict(method="mdlc", spp=4), dict(method="mrcs", rows=100, columns=200)):
+               dict(method="mdlc", spp=4), dict(method="mrcs")):   # MRCS 300/900, its slices chosen
         out = mc.render(scene, mc.RenderSettings(**kw, error_pixels=256, error_budget=100.0))
         m = out.stats["measured_error"]
         assert m["pixels"] == 256 and m["seconds"] > 0

@@ -22,8 +22,9 @@ def render(scene, lights, visibility=None, **settings):
 
 
 def mrcs_client(scene, lights, visibility=None, **settings):
-    """An Mrcs client driven to the end over the whole image, and the gather points it used."""
-    s = RenderSettings(indirect=False, method="mrcs", **settings)
+    """An Mrcs client driven to the end over the whole image, and the gather points it used;
+    one image-wide clustering (the paper's, whose internals the tests read) unless told."""
+    s = RenderSettings(indirect=False, method="mrcs", **{"mrcs_slices": 1, **settings})
     tracer = Tracer(scene.vertices, scene.triangles)
     buffer = gather_points(scene, tracer)
     buffer = buffer.subset(np.flatnonzero(buffer.hit))
@@ -233,11 +234,14 @@ def test08_unbiased_over_seeds():
         client, b = mrcs_client(scene, lights, rows=48, columns=16, seed=seed)
         assert np.array_equal(b.pixel, buffer.pixel)
         norms = np.linalg.norm(client.reduced_matrix.astype(np.float64), axis=1)
-        # Unbiased only when every light that reaches a gather point reaches a row too.
-        assert np.all(columns[:, norms == 0] == 0), "a light reached pixels but no row: biased"
+        rep, weight = client.representatives
+        # Sparse lights are exact columns (weight 1, outside the clustering: mrcs.h).
+        exact = np.zeros(len(lights), bool)
+        exact[rep[(client.cluster_of[rep] < 0) & (weight == 1.0)]] = True
+        # Unbiased only when every light that reaches a gather point reaches a row too, or is exact.
+        assert np.all(columns[:, (norms == 0) & ~exact] == 0), "a light reached pixels but no row: biased"
         direct, indir = np.asarray(client.direct, np.float64), np.asarray(client.indirect, np.float64)
         # The rendered passes are the estimator recomputed from the exact columns.
-        rep, weight = client.representatives
         for g, rendered in ((False, direct), (True, indir)):
             recomputed = np.einsum("mjc,j->mc", columns[:, rep], weight * (indirect[rep] == g))
             np.testing.assert_allclose(rendered, recomputed, rtol=1e-4, atol=1e-9)
@@ -245,9 +249,10 @@ def test08_unbiased_over_seeds():
         # Exact expectations given this clustering: ours, and the group-share split.
         cluster = client.cluster_of
         for g in (False, True):
-            mine = sum(columns[:, (cluster == c) & (indirect == g)].sum(1) for c in range(client.clusters))
+            exact_sum = columns[:, exact & (indirect == g)].sum(1)
+            mine = exact_sum + sum(columns[:, (cluster == c) & (indirect == g)].sum(1) for c in range(client.clusters))
             np.testing.assert_allclose(mine, truth[g], rtol=1e-9, atol=1e-12)
-            share = sum(norms[(cluster == c) & (indirect == g)].sum() / norms[cluster == c].sum()
+            share = exact_sum + sum(norms[(cluster == c) & (indirect == g)].sum() / norms[cluster == c].sum()
                         * columns[:, cluster == c].sum(1) for c in range(client.clusters))
             literal_error = max(literal_error, np.abs(share - truth[g]).max() / np.abs(truth[g]).max())
     result = z_test(np.array(ours), expected)

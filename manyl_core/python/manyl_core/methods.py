@@ -179,7 +179,9 @@ def stratified_rows(pixel: np.ndarray, width: int, rows: int, rng: np.random.Gen
 
 
 class MrcsMethod(Method):
-    """Matrix row-column sampling (Hašan 2007): rows, clustering, columns, for the whole image."""
+    """Matrix row-column sampling (Hašan 2007): rows, clustering, columns, for the whole image;
+    per slice of the image when mrcs_slices > 1, and slices chosen by a probe when it is 0
+    (SlicedMrcs, choose_slices)."""
     name = "mrcs"
     whole_image = True
 
@@ -191,25 +193,24 @@ class MrcsMethod(Method):
         if width <= 0:
             raise ValueError("MRCS: MethodContext.image_size is not set")
         rng = np.random.default_rng([ctx.settings.seed, 0x4D524353])
-        if ctx.settings.mrcs_slices > 1:
-            return SlicedMrcs(ctx, buffer, rng)
-        # An image with fewer gather points than rows (a tiny or mostly empty frame) samples
-        # every point once: the rows are lowered, and the statistics say so.
-        used = min(int(ctx.settings.rows), len(buffer))
-        ctx.stats["mrcs_rows_used"] = used
-        rows = stratified_rows(buffer.pixel, width, used, rng)
-        return _core.Mrcs(ctx.core_lights, gather, ctx.materials, ctx.options, rows,
-                          ctx.settings.columns, ctx.settings.seed)
+        slices = ctx.settings.mrcs_slices
+        if slices == 0 and ctx.settings.columns >= len(ctx.lights):
+            slices = 1   # every light is its own exact column: slices would change nothing
+        if slices != 1:
+            return SlicedMrcs(ctx, buffer, gather, rng, slices or None)
+        return whole_image_mrcs(ctx, buffer, gather, rng)
 
     def finish(self, ctx, client):
         t = client.times
         used = ctx.stats.pop("mrcs_rows_used", int(ctx.settings.rows))
+        sliced = isinstance(client, SlicedMrcs)
         ctx.stats["mrcs"] = {
             "rows": used, "rows_requested": int(ctx.settings.rows),
             **({"note": f"rows lowered from {ctx.settings.rows} to {used}: only {used} gather points see geometry"}
                if used < ctx.settings.rows else {}),
             "columns_requested": int(ctx.settings.columns),
-            "slices": len(client.slices) if isinstance(client, SlicedMrcs) else 1,
+            "slices": len(client.slices) if sliced else 1,
+            **({"slices_auto": client.choice} if sliced and client.choice is not None else {}),
             "clusters": int(client.clusters), "zero_columns": int(client.zero_columns),
             "zero_clusters": int(client.zero_clusters), "unreached_exact": int(client.unreached_exact),
             "matrix_bytes": int(client.matrix_bytes), "row_rays": int(client.row_rays),
@@ -218,64 +219,182 @@ class MrcsMethod(Method):
         }
 
 
+def whole_image_mrcs(ctx, buffer, gather, rng):
+    """The paper's MRCS on every gather point: `rows` stratified rows, one clustering."""
+    # An image with fewer gather points than rows (a tiny or mostly empty frame) samples
+    # every point once: the rows are lowered, and the statistics say so.
+    used = min(int(ctx.settings.rows), len(buffer))
+    ctx.stats["mrcs_rows_used"] = used
+    rows = stratified_rows(buffer.pixel, ctx.image_size[0], used, rng)
+    return _core.Mrcs(ctx.core_lights, gather, ctx.materials, ctx.options, rows,
+                      ctx.settings.columns, ctx.settings.seed)
+
+
+#: The automatic slicing (mrcs_slices = 0; choose_slices): a probe of PROBE_ROWS stratified
+#: gather points × PROBE_LIGHTS lights drawn uniformly (with visibility: rows of a small reduced
+#: matrix) measures each light's footprint; the image is sliced until the lights holding all
+#: but UNRESOLVED_ENERGY of the probe's energy each have FOOTPRINT_ROWS sampled rows in their
+#: footprint, while the rows of all slices stay within ROW_SHARE of the gather points. Sparse
+#: lights (reaching at most SPARSE_SHARE of the probe rows even unshadowed: narrow beams,
+#: spots) count as resolved: MRCS renders them as exact columns (mrcs.h, kSparseShare), and
+#: slices only shrink the rows they reach.
+PROBE_ROWS = 1024
+PROBE_LIGHTS = 2048
+FOOTPRINT_ROWS = 16
+UNRESOLVED_ENERGY = 0.03
+ROW_SHARE = 1.0 / 3.0
+SPARSE_SHARE = 0.5
+
+
+def light_footprints(reduced: np.ndarray, reach: np.ndarray):
+    """Per light that reaches a probe row: its footprint φ, the share of the probe rows it
+    effectively lights — the participation ratio (Σ_k ρk)² / (rows · Σ_k ρk²), 1 for a light
+    that lights every row alike, 1/rows for one that lights a single row —, its energy Σ_k ρk,
+    and whether it is sparse (`reach`, the probe rows receiving it unshadowed, ≤ SPARSE_SHARE)."""
+    R = np.asarray(reduced, np.float64)
+    s1, s2 = R.sum(axis=1), np.square(R).sum(axis=1)
+    reached = s2 > 0.0
+    sparse = np.asarray(reach)[reached] <= SPARSE_SHARE * R.shape[1]
+    return s1[reached] ** 2 / (R.shape[1] * s2[reached]), s1[reached], sparse
+
+
+def choose_slices(footprint: np.ndarray, energy: np.ndarray, sparse: np.ndarray, rows: int,
+                  points: int) -> tuple[int, dict]:
+    """MRCS's slice count: a slice of an image cut into S samples its `rows` rows among 1/S of
+    the gather points, so a light of footprint φ has S · rows · φ sampled rows in it. S is the
+    least count giving FOOTPRINT_ROWS rows to the dense (not `sparse`) lights of all but
+    UNRESOLVED_ENERGY of the energy (the energy-weighted quantile φ_ε: S = ⌈K / (rows · φ_ε)⌉),
+    at most the count whose rows make ROW_SHARE of the gather points (the row rays stay a small
+    part of exhaustive's). Returns (S, what decided it, for the statistics)."""
+    most = max(1, int(ROW_SHARE * points) // max(rows, 1))
+    dense = ~np.asarray(sparse, bool)
+    total = float(energy.sum())
+    info = {"max_slices": most, "probed_lights": int(len(footprint)), "sparse_lights": int(np.sum(~dense))}
+    order = np.argsort(footprint[dense])
+    cum = np.cumsum(energy[dense][order]) / max(total, 1e-300)
+    if len(cum) == 0 or cum[-1] <= UNRESOLVED_ENERGY:
+        return 1, {**info, "wanted_slices": 1,
+                   "reason": f"under {100 * UNRESOLVED_ENERGY:g} % of the probe's energy is in dense lights"}
+    phi = float(footprint[dense][order][np.searchsorted(cum, UNRESOLVED_ENERGY)])
+    wanted = int(np.ceil(FOOTPRINT_ROWS / (rows * phi)))
+    slices = int(np.clip(wanted, 1, most))
+    return slices, {**info, "footprint_quantile": phi, "wanted_slices": wanted,
+                    "reason": ("the lights' footprints hold enough rows" if wanted <= 1 else
+                               f"{100 * UNRESOLVED_ENERGY:g} % of the energy is in lights lighting "
+                               f"≤ {100 * phi:.2g} % of the image" + (
+                                   f"; capped at {most} slices (rows ≤ {ROW_SHARE:.2g} of the gather points)"
+                                   if wanted > most else ""))}
+
+
 class SlicedMrcs:
     """MRCS per slice of the image (after LightSlice, Ou & Pellacini 2011): the gather points in
-    Z order cut into `mrcs_slices` compact slices, each with its own `rows` sampled rows, its own
-    clustering into `columns` clusters and its own columns. A light that lights a few square
-    metres then gets its own cluster where it matters instead of sharing one image-wide
-    clustering with lights far away (issue 13: 4,096 local lights, 300/900 on the whole image
-    had 11–19 % relative RMSE; 16 slices × 64 rows × 600 columns 3.9 %, bench_error). The same
-    ray protocol as one Mrcs client: the slices run one after the other."""
+    Z order cut into compact slices, each with its own `rows` sampled rows, its own clustering
+    into `columns` clusters and its own columns. A light that lights a few square metres then
+    gets its own cluster where it matters instead of sharing one image-wide clustering with
+    lights far away (issue 13: 4,096 local lights, 300/900 on the whole image had 11–19 %
+    relative RMSE; 8 slices 2.1 %, bench_error). `slices` None: first a probe (PROBE_ROWS ×
+    PROBE_LIGHTS, its own ray batches) and choose_slices; one slice is then exactly the
+    whole-image MRCS. The same ray protocol as one Mrcs client: the slices run one after the
+    other, each client made when its turn comes and dropped when done (one reduced matrix
+    alive at a time)."""
 
-    def __init__(self, ctx, buffer, rng):
-        from .render import core_inputs  # render.py imports this module
-        width = ctx.image_size[0]
-        py, px = np.divmod(np.asarray(buffer.pixel, np.int64), width)
-        order = np.argsort(morton_code(px, py), kind="stable")
-        k = min(ctx.settings.mrcs_slices, max(1, len(order) // max(ctx.settings.rows, 1)))
-        bounds = (np.arange(k + 1) * len(order)) // k
-        self.slices = []
-        for i in range(k):
-            idx = np.sort(order[bounds[i]:bounds[i + 1]])
-            sub = buffer.subset(idx)
-            rows = stratified_rows(sub.pixel, width, min(ctx.settings.rows, len(idx)), rng)
-            sub_ctx, core = core_inputs(ctx, sub)
-            client = _core.Mrcs(ctx.core_lights, core, sub_ctx.materials, ctx.options, rows,
-                                ctx.settings.columns, mix_seed(ctx.settings.seed, i))
-            self.slices.append((idx, client))
+    def __init__(self, ctx, buffer, gather, rng, slices=None):
+        self.ctx, self.buffer, self.gather, self.rng = ctx, buffer, gather, rng
         self.m = len(buffer.pixel)
-        self.current = 0
+        self.slices, self.choice, self.probe = [], None, None
+        self.current, self.client = 0, None
+        self._direct, self._indirect = np.zeros((self.m, 3), np.float32), np.zeros((self.m, 3), np.float32)
+        self._sums = dict.fromkeys(("shadow_rays", "row_rays", "clamped", "clamped_energy_removed", "clusters",
+                                    "zero_columns", "zero_clusters", "unreached_exact"), 0)
+        self._times = dict.fromkeys(("rows", "clustering", "columns"), 0.0)
+        self._matrix_bytes = 0
+        if slices is None:
+            self.probe = self._make_probe()
+        else:
+            self._plan(slices)
+
+    def _make_probe(self):
+        ctx, n = self.ctx, len(self.ctx.lights)
+        rng = np.random.default_rng([ctx.settings.seed, 0x50524F42])   # its own stream: the rows' stays as without
+        keep = np.zeros(n, bool)
+        keep[rng.choice(n, min(PROBE_LIGHTS, n), replace=False)] = True
+        self._probe_lights = ctx.lights.select(keep).to_core()
+        rows = stratified_rows(self.buffer.pixel, ctx.image_size[0], min(PROBE_ROWS, self.m), rng)
+        # columns ≥ its lights: no clustering; only its rows are traced (fill_rays, rows_done).
+        return _core.Mrcs(self._probe_lights, self.gather, ctx.materials, ctx.options, rows,
+                          int(keep.sum()) + 1, 0)
+
+    def _plan(self, k):
+        """Cut the gather points into k slices (at most one per `rows` points)."""
+        width, rows = self.ctx.image_size[0], self.ctx.settings.rows
+        k = min(k, max(1, self.m // max(rows, 1)))
+        if k == 1:
+            self.slices = [None]
+            return
+        py, px = np.divmod(np.asarray(self.buffer.pixel, np.int64), width)
+        order = np.argsort(morton_code(px, py), kind="stable")
+        bounds = (np.arange(k + 1) * self.m) // k
+        self.slices = [np.sort(order[bounds[i]:bounds[i + 1]]) for i in range(k)]
+
+    def _start(self, i):
+        ctx, idx = self.ctx, self.slices[i]
+        if idx is None:   # one slice: the whole-image MRCS, the same rows and seed
+            return whole_image_mrcs(ctx, self.buffer, self.gather, self.rng)
+        from .render import core_inputs  # render.py imports this module
+        sub = self.buffer.subset(idx)
+        rows = stratified_rows(sub.pixel, ctx.image_size[0], min(ctx.settings.rows, len(idx)), self.rng)
+        sub_ctx, core = core_inputs(ctx, sub)
+        return _core.Mrcs(ctx.core_lights, core, sub_ctx.materials, ctx.options, rows,
+                          ctx.settings.columns, mix_seed(ctx.settings.seed, i))
+
+    def _collect(self, c):
+        idx = self.slices[self.current]
+        sel = slice(None) if idx is None else idx
+        self._direct[sel], self._indirect[sel] = c.direct, c.indirect
+        for key in self._sums:
+            self._sums[key] += getattr(c, key)
+        for key in self._times:
+            self._times[key] += c.times[key]
+        self._matrix_bytes = max(self._matrix_bytes, c.matrix_bytes)
 
     def fill_rays(self, origins, directions, tmax):
+        if self.probe is not None:
+            n = self.probe.fill_rays(origins, directions, tmax)
+            if n and not self.probe.rows_done:
+                return n
+            # Its rows are done (the batch it just gave is columns: not traced).
+            footprint, energy, sparse = light_footprints(self.probe.reduced_matrix, self.probe.row_reach)
+            k, self.choice = choose_slices(footprint, energy, sparse, self.ctx.settings.rows, self.m)
+            self.choice.update(probe_rays=int(self.probe.row_rays), probe_s=self.probe.times["rows"])
+            self._sums["shadow_rays"] += self.probe.row_rays
+            self._sums["row_rays"] += self.probe.row_rays
+            self._times["rows"] += self.probe.times["rows"]
+            self.probe = self._probe_lights = None
+            self._plan(k)
         while self.current < len(self.slices):
-            n = self.slices[self.current][1].fill_rays(origins, directions, tmax)
+            if self.client is None:
+                self.client = self._start(self.current)
+            n = self.client.fill_rays(origins, directions, tmax)
             if n:
                 return n
+            self._collect(self.client)
+            self.client = None
             self.current += 1
         return 0
 
     def submit(self, visible):
-        self.slices[self.current][1].submit(visible)
+        (self.probe if self.probe is not None else self.client).submit(visible)
 
-    def _gathered(self, name):
-        out = np.zeros((self.m, 3), np.float32)
-        for idx, c in self.slices:
-            out[idx] = getattr(c, name)
-        return out
+    direct = property(lambda self: self._direct)
+    indirect = property(lambda self: self._indirect)
+    matrix_bytes = property(lambda self: self._matrix_bytes)
+    times = property(lambda self: dict(self._times))
 
-    direct = property(lambda self: self._gathered("direct"))
-    indirect = property(lambda self: self._gathered("indirect"))
-    shadow_rays = property(lambda self: sum(c.shadow_rays for _, c in self.slices))
-    row_rays = property(lambda self: sum(c.row_rays for _, c in self.slices))
-    clamped = property(lambda self: sum(c.clamped for _, c in self.slices))
-    clamped_energy_removed = property(lambda self: sum(c.clamped_energy_removed for _, c in self.slices))
-    clusters = property(lambda self: sum(c.clusters for _, c in self.slices))
-    zero_columns = property(lambda self: sum(c.zero_columns for _, c in self.slices))
-    zero_clusters = property(lambda self: sum(c.zero_clusters for _, c in self.slices))
-    unreached_exact = property(lambda self: sum(c.unreached_exact for _, c in self.slices))
-    matrix_bytes = property(lambda self: max(c.matrix_bytes for _, c in self.slices))
-    times = property(lambda self: {key: sum(c.times[key] for _, c in self.slices)
-                                   for key in ("rows", "clustering", "columns")})
+    def __getattr__(self, name):   # the summed statistics: shadow_rays, row_rays, clusters, …
+        sums = self.__dict__.get("_sums", {})
+        if name in sums:
+            return sums[name]
+        raise AttributeError(name)
 
 
 REGISTRY: dict[str, Method] = {m.name: m for m in (ExhaustiveMethod(), LightcutsMethod(), MdlcMethod(),

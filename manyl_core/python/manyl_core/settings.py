@@ -30,8 +30,9 @@ class RenderSettings:
                                   # 0.3 meets issue 13's targets on bench_error's scenes)
     rows: int = 300               # MRCS sampled rows (pixels)
     columns: int = 900            # MRCS clusters (rendered columns), per slice
-    mrcs_slices: int = 1          # MRCS: image slices, each with its own rows, clustering and columns
-                                  # (LightSlice-like; 16 slices × 64 rows × 600 columns for local lights)
+    mrcs_slices: int = 0          # MRCS: image slices, each with its own rows, clustering and columns
+                                  # (LightSlice-like); 0 = chosen from a probe of the lights' footprints
+                                  # (methods.choose_slices), 1 = the paper's one image-wide clustering
     light_budget: int = 10000     # total point lights for area/emissive/world/sun emitters
     # Indirect light is on by default, with Cycles' default diffuse bounces (4), as a scene
     # rendered by Cycles would be (the add-on reads the scene's own Cycles bounces).
@@ -64,7 +65,7 @@ class RenderSettings:
     def __post_init__(self):
         if self.method not in METHODS:
             raise ValueError(f"unknown method {self.method!r}; one of {', '.join(METHODS)}")
-        for name, low in (("max_cut", 1), ("rows", 1), ("columns", 1), ("mrcs_slices", 1), ("light_budget", 1),
+        for name, low in (("max_cut", 1), ("rows", 1), ("columns", 1), ("mrcs_slices", 0), ("light_budget", 1),
                           ("vpls", 0), ("bounces", 0), ("max_bounces", 0), ("glossy_bounces", 0),
                           ("transmission_bounces", 0), ("specular_splits", 0), ("error_pixels", 0), ("spp", 1), ("tile_size", 1), ("threads", 0)):
             value = getattr(self, name)
