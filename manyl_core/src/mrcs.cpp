@@ -161,26 +161,31 @@ void Mrcs::finish_rows() {
         // evaluation budgets (mrcs.h); the other zero columns share the kept runs.
         std::vector<uint8_t> exact(num_lights, 0);
         std::vector<Representative> exact_reps;
-        const double max_exact = kUnreachedEvaluations *
-                                 (double(rows_.size()) * double(num_lights) + double(columns_) * double(gather_.size())) /
-                                 double(std::max<size_t>(gather_.size(), 1));
+        const double own = (double(rows_.size()) * double(num_lights) + double(columns_) * double(gather_.size())) /
+                           double(std::max<size_t>(gather_.size(), 1));  // MRCS's evaluations, in columns
+        const double max_exact = kUnreachedEvaluations * own, max_sparse = kSparseEvaluations * own;
         std::vector<uint32_t> by_reach(num_lights);
         std::iota(by_reach.begin(), by_reach.end(), 0u);
         std::stable_sort(by_reach.begin(), by_reach.end(),
                          [&](uint32_t a, uint32_t b) { return row_reach_[a] < row_reach_[b]; });
-        // Σ (k + 1)·gather/rows ≤ kSparseRays·columns·gather, in units of gather/rows.
-        const double ray_budget = kSparseRays * double(columns_) * double(rows_.size());
+        // Σ (k + 1)·gather/rows ≤ kSparseRays·(rows·lights + columns·gather), in units of gather/rows.
+        const double rows_n = double(rows_.size()), gather_n = double(std::max<size_t>(gather_.size(), 1));
+        const double ray_budget =
+            kSparseRays * (rows_n * double(num_lights) + double(columns_) * gather_n) * rows_n / gather_n;
         double rays = 0.0;
+        size_t sparse = 0;  // exact lights beyond kSparseRows
         for (uint32_t j : by_reach) {
             if (double(exact_reps.size()) >= max_exact) break;
             const uint32_t reach = row_reach_[j];
             if (reach > kSparseRows &&
-                (double(reach) > kSparseShare * double(rows_.size()) || rays + reach + 1.0 > ray_budget))
+                (double(reach) > kSparseShare * double(rows_.size()) || rays + reach + 1.0 > ray_budget ||
+                 double(sparse) >= max_sparse))
                 break;
             if (!(luminance(lights_.power(j)) > 0.f)) continue;
             exact[j] = 1;
             exact_reps.push_back({uint32_t(j), 1.f});
             rays += reach + 1.0;
+            sparse += reach > kSparseRows;
         }
         size_t exact_zero = 0;
         for (size_t j = 0; j < num_lights; ++j) {

@@ -44,20 +44,25 @@ public:
     /// every light is its own cluster of weight 1 (zero columns included): the exhaustive sum.
     /// Sparse lights are exact columns of their own, beyond `columns`: a light that at most
     /// kSparseRows sampled rows receive even unshadowed (a narrow beam, a spot between the
-    /// rows), then, fewest reached rows first, lights reaching at most kSparseShare of the rows
-    /// while their estimated rays — a light reaching k of R rows lights about (k + 1)/R of the
-    /// gather points — stay within kSparseRays × the clustered columns' (columns × gather
-    /// points; ground and box at spread 60°, 64/64: relative RMSE 1.4–2.5 % at 1×, 1.2–1.4 %
-    /// at 2×, 0.45–0.61 % at 4×, where 180° gives 0.80–0.87 %, tests/stress/test_scenes.py::test11b); all while
-    /// those columns' light evaluations stay below kUnreachedEvaluations × the evaluations MRCS
-    /// makes anyway (rows × lights + columns × gather points). A few rows tell the clustering
+    /// rows) while the exact columns' light evaluations stay below kUnreachedEvaluations × the
+    /// evaluations MRCS makes anyway (rows × lights + columns × gather points); then, fewest
+    /// reached rows first, lights reaching at most kSparseShare of the rows while their
+    /// estimated rays — a light reaching k of R rows lights about (k + 1)/R of the gather
+    /// points — stay within kSparseRays × the rays MRCS casts anyway and their evaluations
+    /// within kSparseEvaluations × its own (all exact columns within kUnreachedEvaluations ×). Measured (ground and box at spread 60°, 64/64, relative
+    /// RMSE against exhaustive, 180° gives 0.80–0.87 %; tests/stress/test_scenes.py::test11b):
+    /// ray budget 1× the columns' rays 1.4–2.5 %, 4× 0.45–0.61 %; rays as MRCS's (4.5× the
+    /// columns' there) with evaluations 1× / 4× / 8× MRCS's: 1.4–2.3 / 0.85–0.98 / 0.17–0.42 %;
+    /// an evaluation costs about what a ray does: at 8× the local-lights scene's columns took
+    /// 20 s instead of 4.7 s at 1× (bench_mrcs --scene local). A few rows tell the clustering
     /// little about a light that lights a few pixels between them (two beams through the same
     /// two rows look alike and light different pixels), and its exact column costs a ray only
     /// where it reaches (evaluations where it does not are far cheaper than rays).
     static constexpr uint32_t kSparseRows = 1;
     static constexpr double kSparseShare = 0.5;
-    static constexpr double kSparseRays = 4.0;
+    static constexpr double kSparseRays = 1.0;
     static constexpr double kUnreachedEvaluations = 8.0;
+    static constexpr double kSparseEvaluations = 4.0;
     Mrcs(const PointLights &lights, const GatherPoints &gather, const Materials &materials,
          const ShadingOptions &options, std::vector<uint32_t> rows, size_t columns, uint64_t seed);
     size_t fill_rays(float *origins, float *directions, float *tmax, size_t capacity) override;

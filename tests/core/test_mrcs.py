@@ -304,3 +304,81 @@ def test10_bad_input():
     R[1, 1] = np.nan
     with pytest.raises(ValueError, match=r"reduced\[1, 1\] is not finite"):
         _core.cluster_columns(R, 2, 0)
+
+
+# --- 5. The automatic slicing (methods.choose_slices) and sparse exact columns ----------------
+
+def test11_slices_follow_the_footprints():
+    """choose_slices from reduced columns of known footprints: n equal values on n of M rows is
+    φ = n/M exactly (the participation ratio), and S = ⌈K / (rows · φ_ε)⌉ for the dense lights
+    of all but ε of the energy, capped by the rows' share of the gather points; sparse lights
+    (few rows reach them unshadowed: exact columns) decide nothing."""
+    from manyl_core import methods
+    M, rows = 1000, 100
+    reduced = np.zeros((40, M), np.float32)
+    for j in range(40):   # 30 lights on 2 rows each, 10 on 500 rows each (0.5 on each)
+        n = 2 if j < 30 else 500
+        reduced[j, j * 7 % (M - n):j * 7 % (M - n) + n] = 1.0 if n == 2 else 0.5
+    reach = np.full(40, M, np.uint32)
+    phi, energy, sparse = methods.light_footprints(reduced, reach)
+    np.testing.assert_allclose(phi, [0.002] * 30 + [0.5] * 10, rtol=1e-12)
+    np.testing.assert_allclose(energy, [2.0] * 30 + [250.0] * 10)
+    assert not sparse.any()
+    # 60 of 2560 energy (2.3 % < ε = 3 %) in the 2-row lights: the 500-row ones decide, 1 slice.
+    assert methods.choose_slices(phi, energy, sparse, rows, points=10 ** 6)[0] == 1
+    energy[:30] = 100.0   # now 3000 of 5500: φ_ε = 0.002, S = ⌈16 / (100 · 0.002)⌉ = 80
+    s, info = methods.choose_slices(phi, energy, sparse, rows, points=10 ** 6)
+    assert s == 80 == info["wanted_slices"] and info["footprint_quantile"] == pytest.approx(0.002)
+    s, info = methods.choose_slices(phi, energy, sparse, rows, points=3000)   # rows ≤ 1000 points: 10
+    assert s == 10 and "capped at 10 slices" in info["reason"]
+    _, _, sparse = methods.light_footprints(reduced, np.where(np.arange(40) < 30, 2, M).astype(np.uint32))
+    assert sparse[:30].all() and methods.choose_slices(phi, energy, sparse, rows, points=10 ** 6)[0] == 1
+    with pytest.raises(ValueError, match="mrcs_slices"):
+        RenderSettings(mrcs_slices=-1)
+
+
+def test12_cornell_box_keeps_one_clustering():
+    """The Cornell box's lights as the engine makes them (area-light samples and one-bounce
+    VPLs under the VPL clamp, bench/cornell_lights.py) each light much of the image: the
+    default MRCS keeps the paper's one image-wide clustering — the same image as
+    mrcs_slices = 1 — and says why in the statistics. (Unclamped wall lights, whose 1/d²
+    spikes light a few pixels each, get slices: stand_in_cornell_lights at 100 rows, 7.)"""
+    from cornell_lights import cornell_lights   # tests/bench, on the path since bench_mrcs
+    lights = cornell_lights(cornell_box(48, 48, light="area"), 3000, 0, 100.0)
+    scene = cornell_box(48, 48, light=None)
+    auto = render(scene, lights, method="mrcs", columns=200, seed=1, clamp=100.0)
+    one = render(scene, lights, method="mrcs", columns=200, seed=1, clamp=100.0, mrcs_slices=1)
+    s = auto.stats["mrcs"]
+    assert s["slices"] == 1 and s["slices_auto"]["wanted_slices"] == 1 and s["slices_auto"]["probe_rays"] > 0
+    assert np.array_equal(auto.passes["Combined"], one.passes["Combined"])
+    assert auto.stats["shadow_rays"] == one.stats["shadow_rays"] + s["slices_auto"]["probe_rays"]
+
+
+@pytest.mark.slow
+def test13_default_mrcs_keeps_local_lights():
+    """Issue 13, target 5, on a small copy of its scene (tests/scenes.py local_lights at 96×72,
+    4,096 point lights 0.3–3 m above the floor, direct light): one image-wide clustering from
+    300 rows cannot tell apart lights that each light a few square metres (relative RMSE
+    13.5–19 % over seeds 0–2); the default chooses slices from the probe (6 here) and stays
+    within 5 % (2.3–2.8 %), mean relative error within 3 % and the image mean within 1 %."""
+    from scenes import local_lights
+    from stats import mean_relative_error, relative_rmse
+    scene = local_lights(96, 72)
+    s = dict(indirect=False, error_pixels=0)
+    ref = mc_render(scene, method="exhaustive", **s).passes["Combined"]
+    one = mc_render(scene, method="mrcs", mrcs_slices=1, **s)
+    auto = mc_render(scene, method="mrcs", **s)
+    assert auto.stats["mrcs"]["slices"] > 1 and one.stats["mrcs"]["slices"] == 1
+    image = auto.passes["Combined"]
+    seen = ref.sum(-1) > 0
+    print(f"\nlocal lights 96×72: relative RMSE one clustering {relative_rmse(one.passes['Combined'], ref):.2%}, "
+          f"{auto.stats['mrcs']['slices']} slices {relative_rmse(image, ref):.2%}")
+    assert relative_rmse(one.passes["Combined"], ref) > 0.05
+    assert relative_rmse(image, ref) < 0.05
+    assert mean_relative_error(image[seen], ref[seen]) < 0.03
+    assert abs(image.mean() / ref.mean() - 1) < 0.01
+
+
+def mc_render(scene, **settings):
+    from manyl_core import render as render_scene
+    return render_scene(scene, RenderSettings(**settings))

@@ -195,10 +195,12 @@ def test11_narrow_spreads_stay_finite_and_lightcuts_bounded(deg):
 def test11b_every_spread_as_close_to_exhaustive_as_no_spread():
     """Issue 13, target 6: at spread 1°, 5°, 20°, 60° lightcuts and mdlc are as close to
     exhaustive as at 180° (within 2× its error or 0.5 %), because every sample carries the
-    exact profile and the bounds cover it; MRCS within 5 % (64 rows / 64 columns), where
-    per-sample hard cones gave it 58 % at 1° and 35 % at 10°. Measured (this scene): lightcuts
-    0.00 / 0.00 / 0.30 / 0.31 % against 0.13 % at 180°; MRCS 0.0 / 0.0 / 2.7 / 3.2 % against
-    0.87 % at 180° (the sparse beams are exact columns, mrcs.h)."""
+    exact profile and the bounds cover it; MRCS (64 rows / 64 columns) within 1.5× its 180°
+    error, where per-sample hard cones gave it 58 % at 1° and 35 % at 10°. Measured (this
+    scene): lightcuts 0.00 / 0.00 / 0.30 / 0.31 % against 0.13 % at 180°; MRCS 0.0 / 0.0 / 0.0
+    / 0.98 % against 0.87 % at 180° — it was 0.0 / 0.0 / 2.7 / 3.2 % when only beams reaching at
+    most one row were exact columns: beams reaching a few rows were clustered, and two beams
+    through the same rows light different pixels between them (mrcs.h, kSparseShare)."""
     errors = {deg: compare_to_exhaustive(narrow_spread(deg)) for deg in (1.0, 5.0, 20.0, 60.0, 180.0)}
     for deg, e in errors.items():
         print(f"spread {deg:5.1f}°: " + ", ".join(f"{m} {100 * v:.2f} %" for m, v in e.items()))
@@ -206,7 +208,7 @@ def test11b_every_spread_as_close_to_exhaustive_as_no_spread():
     for deg, e in errors.items():
         for method in ("lightcuts", "mdlc"):
             assert e[method] <= max(2 * full[method], 0.005), (deg, method, e, full)
-        assert e["mrcs"] < 0.05, (deg, e, full)
+        assert e["mrcs"] <= 1.5 * full["mrcs"], (deg, e, full)
 
 
 def test12_mrcs_with_narrow_spreads_matches_exhaustive():
