@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "footprint.h"
 #include "fresnel.h"
@@ -38,6 +39,23 @@ Cone cone_union(const Cone &a, const Cone &b) {
     return Cone::around(axis, theta + kConeAngleSlack);
 }
 
+// Four floats in one register (GCC/Clang vector extensions: SSE on x86-64, NEON on arm64).
+using Lanes = float __attribute__((vector_size(16)));
+using LaneBits = int32_t __attribute__((vector_size(16)));
+
+static Lanes load_lanes(const float *p) {
+    Lanes v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+}
+static Lanes broadcast(float s) { return Lanes{s, s, s, s}; }
+static Lanes lanes_abs(Lanes v) { return Lanes(LaneBits(v) & 0x7fffffff); }  // fabs, bit for bit
+static Lanes lanes_sqrt(Lanes v) {  // correctly rounded, as std::sqrt
+    return Lanes{std::sqrt(v[0]), std::sqrt(v[1]), std::sqrt(v[2]), std::sqrt(v[3])};
+}
+
+static float distance_to_zero(float lo, float hi) { return lo > 0.f ? lo : (hi < 0.f ? -hi : 0.f); }
+
 // Interval of u·v over the box (centre c, half extents e), padded by its float rounding.
 static void project(Vec3 c, Vec3 e, Vec3 u, float *lo, float *hi) {
     float m = dot(c, u), r = dot(e, vabs(u));
@@ -45,8 +63,6 @@ static void project(Vec3 c, Vec3 e, Vec3 u, float *lo, float *hi) {
     *lo = m - r - pad;
     *hi = m + r + pad;
 }
-
-static float distance_to_zero(float lo, float hi) { return lo > 0.f ? lo : (hi < 0.f ? -hi : 0.f); }
 
 // Walter 2005, sec. 4.2: rotate the box so that the axis is +z; over the rotated box
 // [x0,x1]×[y0,y1]×[z0,z1], cos = z/√(x²+y²+z²) grows with z and, for z > 0, falls with
@@ -72,6 +88,46 @@ float max_cos_over_box(const Frame &frame, Vec3 lo, Vec3 hi) {
     return std::min(cos_max + kCosSlack, 1.f);
 }
 
+// The same for four frames: lane by lane, each step is the scalar arithmetic in the same
+// order (dot products summed x, y, z; the branches as selects), so every lane's float is what
+// one frame alone gives.
+void max_cos_over_box(const FrameLanes &frames, Vec3 lo, Vec3 hi, float out[4]) {
+    const Vec3 c = (lo + hi) * 0.5f, e = (hi - lo) * 0.5f;
+    const Lanes cx = broadcast(c.x), cy = broadcast(c.y), cz = broadcast(c.z);
+    const Lanes ex = broadcast(e.x), ey = broadcast(e.y), ez = broadcast(e.z);
+    // The interval of u·v over the box (centre c, half extents e), padded by its float rounding.
+    auto project_lanes = [&](const float (*u)[4], Lanes *lo_u, Lanes *hi_u) {
+        const Lanes ux = load_lanes(u[0]), uy = load_lanes(u[1]), uz = load_lanes(u[2]);
+        const Lanes m = cx * ux + cy * uy + cz * uz;
+        const Lanes r = ex * lanes_abs(ux) + ey * lanes_abs(uy) + ez * lanes_abs(uz);
+        const Lanes pad = broadcast(1e-6f) * (lanes_abs(m) + r);
+        *lo_u = m - r - pad;
+        *hi_u = m + r + pad;
+    };
+    Lanes x0, x1, y0, y1, z0, z1;
+    project_lanes(frames.t, &x0, &x1);
+    project_lanes(frames.b, &y0, &y1);
+    project_lanes(frames.axis, &z0, &z1);
+    const Lanes zero = broadcast(0.f);
+    auto distance_to_zero = [&](Lanes l, Lanes h) { return l > zero ? l : (h < zero ? -h : zero); };
+    auto larger = [](Lanes a, Lanes b) { return a < b ? b : a; };  // std::max(a, b)
+    const Lanes dx = distance_to_zero(x0, x1), dy = distance_to_zero(y0, y1);
+    const Lanes above = dx * dx + dy * dy + z1 * z1;                                   // z1 > 0
+    const Lanes below = larger(x0 * x0, x1 * x1) + larger(y0 * y0, y1 * y1) + z1 * z1;  // z1 < 0
+    // In float: its rounding (a few ULPs of a cosine ≤ 1, below 1e-6) is inside kCosSlack.
+    Lanes cos_max = z1 / lanes_sqrt(z1 > zero ? above : below);
+    cos_max = (z1 > zero) | (z1 < zero) ? cos_max : zero;
+    const Lanes slack = cos_max + broadcast(kCosSlack), one = broadcast(1.f);
+    const Lanes result = one < slack ? one : slack;  // std::min(cos_max + kCosSlack, 1)
+    std::memcpy(out, &result, sizeof result);
+}
+
+// Λ(c) of the visibility bound (glossy_bound, step 1): √(c²(1 − α²) + α²).
+static float smith_lambda_cos(float c, float alpha) {
+    const float a2 = alpha * alpha;
+    return std::sqrt(c * c * (1.f - a2) + a2);
+}
+
 BoundPoint make_bound_point(const ShadingPoint &sp) {
     BoundPoint bp;
     bp.sp = sp;
@@ -83,6 +139,13 @@ BoundPoint make_bound_point(const ShadingPoint &sp) {
     bp.has_mirror = cos_wo > 0.f;
     if (bp.has_mirror) bp.mirror = normalize(sp.n * (2.f * cos_wo) - sp.wo);
     if (sp.bsdf.glossy && indirect_alpha(sp.bsdf) > sp.bsdf.alpha) bp.indirect_alpha = indirect_alpha(sp.bsdf);
+    if (sp.bsdf.glossy) {
+        bp.glossy_frames.set(0, bp.n_frame);
+        if (bp.has_mirror) bp.glossy_frames.set(1, Frame::around(bp.mirror));
+        bp.glossy_frames.set(2, Frame::around(-sp.wo));
+    }
+    bp.lambda_o = smith_lambda_cos(bp.cos_o, sp.bsdf.alpha);
+    if (bp.indirect_alpha > 0.f) bp.indirect_lambda_o = smith_lambda_cos(bp.cos_o, bp.indirect_alpha);
     return bp;
 }
 
@@ -111,20 +174,26 @@ BoundPoint make_bound_point(const ShadingPoint &sp) {
 //     back (dielectric_fresnel_bound); the metal's F82-tint F = Schlick(F0) − B·cosθd(1−cosθd)⁶ with B ≥ 0
 //     (tint ≤ 1), so F ≤ Schlick(F0, cosθd) ≤ Schlick(F0, cos_d_min).
 //  4. The lobes' weights × multiscatter factors depend on the view only (ViewTerms).
-static Vec3 glossy_bound(const BoundPoint &bp, Vec3 lo, Vec3 hi, float cos_n, float alpha,
+static Vec3 glossy_bound(const BoundPoint &bp, const float cos_max[4], float alpha, float lambda_o,
                          const LobeScales &lobes);
 
 // A cluster may hold direct and indirect lights, and indirect ones see a rougher lobe
 // (shading.h): the bound is the larger of the two lobes' bounds, each an upper bound of its own.
 Vec3 material_bound(const BoundPoint &bp, Vec3 lo, Vec3 hi) {
     const ShadingPoint &sp = bp.sp;
-    float cos_n = max_cos_over_box(bp.n_frame, lo, hi);
+    if (!sp.bsdf.glossy) {
+        const float cos_n = max_cos_over_box(bp.n_frame, lo, hi);
+        return cos_n <= 0.f ? Vec3{} : sp.view.diffuse * cos_n;
+    }
+    // The cosine bounds of the normal, the mirror direction and −wo over the box, at once.
+    float cos_max[4];
+    max_cos_over_box(bp.glossy_frames, lo, hi, cos_max);
+    const float cos_n = cos_max[0];
     if (cos_n <= 0.f) return {};
     Vec3 bound = sp.view.diffuse * cos_n;
-    if (!sp.bsdf.glossy) return bound;
-    Vec3 glossy = glossy_bound(bp, lo, hi, cos_n, sp.bsdf.alpha, sp.view.lobes);
+    Vec3 glossy = glossy_bound(bp, cos_max, sp.bsdf.alpha, bp.lambda_o, sp.view.lobes);
     if (bp.indirect_alpha > 0.f)
-        glossy = vmax(glossy, glossy_bound(bp, lo, hi, cos_n, bp.indirect_alpha, sp.view.indirect_lobes));
+        glossy = vmax(glossy, glossy_bound(bp, cos_max, bp.indirect_alpha, bp.indirect_lambda_o, sp.view.indirect_lobes));
     return bound + glossy;
 }
 
@@ -139,26 +208,27 @@ static Vec3 dielectric_fresnel_bound(const Bsdf &b, float cos_d) {
     return vmin(b.dielectric_f0 + (Vec3{1.f, 1.f, 1.f} - b.dielectric_f0) * s, Vec3{1.f, 1.f, 1.f});
 }
 
-static Vec3 glossy_bound(const BoundPoint &bp, Vec3 lo, Vec3 hi, float cos_n, float alpha,
+// cos_max: max_cos_over_box of bp.glossy_frames (the normal's, the mirror direction's, −wo's).
+static Vec3 glossy_bound(const BoundPoint &bp, const float cos_max[4], float alpha, float lambda_o,
                          const LobeScales &lobes) {
     const ShadingPoint &sp = bp.sp;
-    // Step 1: visibility × cosθi.
+    const float cos_n = cos_max[0];
+    // Step 1: visibility × cosθi (Λ(cosθo) = lambda_o, per point: make_bound_point).
     float a2 = alpha * alpha;
-    float lam_o = std::sqrt(bp.cos_o * bp.cos_o * (1.f - a2) + a2);
     float lam_i = std::sqrt(cos_n * cos_n * (1.f - a2) + a2);
-    float vis_cos = 0.5f * cos_n / (cos_n * lam_o + bp.cos_o * lam_i);
+    float vis_cos = 0.5f * cos_n / (cos_n * lambda_o + bp.cos_o * lam_i);
     // Step 2: the distribution at the smallest half angle.
     float d_max;
     if (a2 < 1.f) {
         float cos_h = 1.f;
-        if (bp.has_mirror) cos_h = std::sqrt(std::max(0.f, 0.5f * (1.f + max_cos_over_box(bp.mirror, lo, hi))));
+        if (bp.has_mirror) cos_h = std::sqrt(std::max(0.f, 0.5f * (1.f + cos_max[1])));
         float t = std::max(cos_h * cos_h * (a2 - 1.f) + 1.f - 1e-6f, 0.5f * a2);
         d_max = a2 / (kPi * t * t);
     } else {
         d_max = a2 * kInvPi;
     }
     // Step 3: Fresnel at the largest angle between wo and wi.
-    float cos_wo_min = -max_cos_over_box(-sp.wo, lo, hi);
+    float cos_wo_min = -cos_max[2];
     float cos_d_min = std::sqrt(std::max(0.f, 0.5f * (1.f + cos_wo_min)));
     cos_d_min = std::max(cos_d_min - 1e-6f, 0.f);
     const Bsdf &b = sp.bsdf;

@@ -68,21 +68,47 @@ float spread_bound(const Emitters &e, float cos_emit);
 /// every footprint disc, so the directions and distances the disc evaluation uses.
 void grow_by_footprints(const Emitters &e, Vec3 *lo, Vec3 *hi);
 
+/// Up to four Frames side by side for max_cos_over_box: lane f of t[k], b[k] and axis[k] is
+/// coordinate k of frame f's t, b and axis (lanes left unset are zero and give 0).
+struct FrameLanes {
+    alignas(16) float t[3][4] = {}, b[3][4] = {}, axis[3][4] = {};
+    void set(int lane, const Frame &f) {
+        const Vec3 *rows[3] = {&f.t, &f.b, &f.axis};
+        float(*out[3])[4] = {t, b, axis};
+        for (int r = 0; r < 3; ++r) {
+            out[r][0][lane] = rows[r]->x;
+            out[r][1][lane] = rows[r]->y;
+            out[r][2][lane] = rows[r]->z;
+        }
+    }
+};
+
 /// Upper bound of cos∠(axis, v) over every vector v of the box [lo, hi] (Walter 2005, sec. 4.2:
 /// rotate the box so that `axis` is +z, then bound z/|v|); 1 when the box holds the origin.
 float max_cos_over_box(const Frame &frame, Vec3 lo, Vec3 hi);
+/// max_cos_over_box for the four frames of `frames` at once (4-wide): lane by lane the same
+/// floats as the one-frame form (a frame made once, as a shading point's, pays for its lanes;
+/// one made per call is faster alone).
+void max_cos_over_box(const FrameLanes &frames, Vec3 lo, Vec3 hi, float out[4]);
 inline float max_cos_over_box(Vec3 axis, Vec3 lo, Vec3 hi) { return max_cos_over_box(Frame::around(axis), lo, hi); }
 
 /// What the bounds need of one shading point, computed once per gather point.
 struct BoundPoint {
     ShadingPoint sp;
     Frame n_frame;        ///< around the shading normal (every material bound rotates into it)
+    /// A glossy material's three rotations for one 4-wide max_cos_over_box: lane 0 n_frame,
+    /// lane 1 around `mirror` (has_mirror: the half-angle bound), lane 2 around −wo (the
+    /// Fresnel angle bound) (glossy_bound, bounds.cpp).
+    FrameLanes glossy_frames;
     float cos_o = 1.f;    ///< max(n·wo, kMinCosView), as eval_bsdf_cos uses it
     Vec3 mirror;          ///< wo reflected about n
     bool has_mirror = false;  ///< n·wo > 0: n is the half vector of wo and `mirror`
     /// Indirect lights see a rougher lobe (shading.h, kIndirectMinAlpha): its α when larger than
     /// the material's (0: the same lobe). The lobes' factors are in sp.view.
     float indirect_alpha = 0.f;
+    // Λ(cosθo) of glossy_bound's step 1, per point instead of per cluster (the same floats).
+    float lambda_o = 0.f;           ///< √(cos_o²(1 − α²) + α²) at the material's α (glossy)
+    float indirect_lambda_o = 0.f;  ///< the same at indirect_alpha (when > 0)
 };
 
 BoundPoint make_bound_point(const ShadingPoint &sp);

@@ -48,6 +48,14 @@ struct alignas(64) Frontier {
 };
 static_assert(sizeof(Frontier) == 128, "a Frontier is two cache lines");
 
+/// Start loading every cache line of `object` (a LightNode spans two or three).
+template <class T>
+inline void prefetch_lines(const T &object) {
+    const char *p = reinterpret_cast<const char *>(&object);
+    for (size_t k = 0; k < sizeof(T); k += 64) __builtin_prefetch(p + k);
+    __builtin_prefetch(p + sizeof(T) - 1);
+}
+
 /// How the tree is clustered.
 enum class TreeBuilder {
     /// Locally-ordered agglomerative clustering over a Morton order (Walter et al. 2008, "Fast

@@ -65,7 +65,7 @@ Lightcuts::HeapEntry Lightcuts::request(Point &pt, uint32_t g, uint32_t tree, ui
     int32_t known[kMaxFrontier];
     for (uint32_t j = 0; j < f.count; ++j) {
         known[j] = parent_frontier ? parent_frontier->find(f.rep[j]) : -1;
-        if (known[j] < 0) __builtin_prefetch(&t.lights[f.rep[j]]);
+        if (known[j] < 0) prefetch_lines(t.lights[f.rep[j]]);
     }
     // The bound counts only the frontier nodes that are not leaves (the header).
     // The pixel rule's key is the cluster's standard deviation bound: each frontier node that is
@@ -132,8 +132,8 @@ void Lightcuts::start(Point &pt, uint32_t g, RayBatch &rays) {
 void Lightcuts::prefetch_split(const Point &pt, const Cluster &top) const {
     const LightTree &t = forest_.trees[top.tree];
     for (int32_t child : t.nodes[top.node].child) {
-        __builtin_prefetch(&t.nodes[size_t(child)]);
-        __builtin_prefetch(&t.frontiers[size_t(child)]);
+        prefetch_lines(t.nodes[size_t(child)]);
+        prefetch_lines(t.frontiers[size_t(child)]);
     }
     if (pt.heap.size() > 2) __builtin_prefetch(&pt.clusters[pt.heap[pt.heap[1].bound < pt.heap[2].bound ? 2 : 1].slot]);
 }
@@ -260,14 +260,14 @@ void Lightcuts::prefetch_ahead(size_t cursor, const std::vector<uint32_t> &open)
         }
     }
     if (const Cluster *c = worst(3)) __builtin_prefetch(c);
-    if (const Cluster *c = worst(2)) __builtin_prefetch(&forest_.trees[c->tree].nodes[c->node]);
+    if (const Cluster *c = worst(2)) prefetch_lines(forest_.trees[c->tree].nodes[c->node]);
     if (const Cluster *c = worst(1)) {
         const LightTree &t = forest_.trees[c->tree];
         const LightNode &n = t.nodes[c->node];
         if (!n.leaf())
             for (int32_t child : n.child) {
-                __builtin_prefetch(&t.nodes[size_t(child)]);
-                __builtin_prefetch(&t.frontiers[size_t(child)]);
+                prefetch_lines(t.nodes[size_t(child)]);
+                prefetch_lines(t.frontiers[size_t(child)]);
             }
     }
 }

@@ -179,7 +179,7 @@ Vec3 eval_bsdf_cos(const ShadingPoint &sp, Vec3 wi, float alpha) {
         local = view_terms(b, sp.n, sp.wo);
         v = &local;
     }
-    const BumpShadowing bump = bump_shadowing(sp, wi);
+    const BumpShadowing bump = sp.bumped ? bump_shadowing(sp, wi) : BumpShadowing{};
     if (bump.all == 0.f) return {};
     Vec3 result = v->diffuse * (cos_i * bump.diffuse);
     if (!b.glossy) return result;
