@@ -149,7 +149,12 @@ def install_testing_module(cmake_trees: Path, site: Path) -> None:
                  if line.startswith("CMAKE_COMMAND:"))
     run([cmake, "--build", tree, "--target", "_testing"], stdout=subprocess.DEVNULL)
     module = next(tree.glob("_testing.*.so"))
-    shutil.copy2(module, site / "manyl_core" / module.name)
+    # A new file, never written through the old one: a venv copied with hard links (cp -al)
+    # shares it with other venvs, whose tests would run this build's module (or die of SIGBUS
+    # while it is rewritten under them).
+    target = site / "manyl_core" / module.name
+    target.unlink(missing_ok=True)
+    shutil.copy2(module, target)
 
 
 DEBUG_SITE = BUILD / "debug-site"
