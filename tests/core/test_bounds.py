@@ -6,7 +6,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
-from manyl_core._testing import check_bounds
+from manyl_core._testing import check_bounds, check_max_cos_lanes
 
 KINDS = {"omni": 0, "oriented": 1, "directional": 2}
 CONFIGURATIONS = 500_000   # per kind and material: 10^6 configurations per kind
@@ -55,3 +55,13 @@ def test03_bad_arguments_are_named():
         check_bounds(0, 10, 3, False)
     with pytest.raises(ValueError, match="lights_per_configuration"):
         check_bounds(0, 10, 0, False, 0)
+
+
+def test04_four_wide_cosine_bound_is_the_one_frame_bound():
+    """max_cos_over_box for four frames at once (a glossy point's normal, mirror and −wo
+    frames, bounds.cpp) gives, lane by lane, the same float as one frame alone — bit for bit,
+    over 10^6 random boxes (points, boxes around the origin or on a frame's plane, 1e-4–1e4):
+    the refinement is faster without changing a bound, a cut or a pixel."""
+    r = check_max_cos_lanes(5, 1_000_000)
+    assert r["checks"] == 4_000_000
+    assert r["mismatches"] == 0, r

@@ -54,4 +54,18 @@ NB_MODULE(_testing, m) {
           nb::arg("gather_points") = 4, nb::arg("lights") = 4, nb::arg("bound_scale") = 1.0,
           nb::arg("gather_leaves") = true,
           "Property test of the pair bounds of multidimensional lightcuts (mdlc_bound_check.cpp).");
+    m.def("check_max_cos_lanes",
+          [](uint64_t seed, uint64_t count) {
+              LaneCheck r;
+              {
+                  nb::gil_scoped_release release;
+                  r = check_max_cos_lanes(seed, count);
+              }
+              nb::dict d;
+              d["checks"] = r.checks;
+              d["mismatches"] = r.mismatches;
+              return d;
+          },
+          nb::arg("seed"), nb::arg("count"),
+          "The 4-wide max_cos_over_box against the one-frame form, bit for bit (bound_check.cpp).");
 }

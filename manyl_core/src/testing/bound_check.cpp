@@ -3,6 +3,9 @@
 // boxes on the horizon, lights near the mirror direction of a near-mirror lobe, emitters
 // facing the point edge-on, the clamp active, and degenerate clusters (one point, one direction).
 #include "bound_check.h"
+
+#include <cstring>
+
 #include "bound_sampling.h"
 #include "bounds.h"
 #include "light_tree.h"
@@ -44,6 +47,36 @@ BoundCheck check_bounds(uint64_t seed, uint64_t configurations, int kind_index, 
             out.record(truth[k], bound, bound_scale);
         }
         ++out.configurations;
+    }
+    return out;
+}
+
+LaneCheck check_max_cos_lanes(uint64_t seed, uint64_t count) {
+    LaneCheck out;
+    Sampler s{Rng(seed)};
+    for (uint64_t k = 0; k < count; ++k) {
+        Frame frames[4];
+        FrameLanes lanes;
+        for (int lane = 0; lane < 4; ++lane) {
+            const float pick = s.uniform();
+            const Vec3 axis = pick < 0.1f ? Vec3{0.f, 0.f, 1.f} : (pick < 0.2f ? Vec3{0.f, 0.f, -1.f} : s.unit());
+            frames[lane] = Frame::around(axis);
+            lanes.set(lane, frames[lane]);
+        }
+        const float scale = s.log_uniform(1e-4f, 1e4f);
+        Vec3 lo = s.unit() * (scale * s.uniform(0.f, 2.f));
+        if (s.chance(0.2f)) lo.z = 0.f;  // on the plane of some frame
+        Vec3 extent{};
+        if (!s.chance(0.2f)) extent = Vec3{s.uniform(), s.uniform(), s.uniform()} * (scale * s.uniform(0.f, 3.f));
+        if (s.chance(0.2f)) lo = extent * -0.5f;  // a box around the origin
+        const Vec3 hi = lo + extent;
+        float got[4];
+        max_cos_over_box(lanes, lo, hi, got);
+        for (int lane = 0; lane < 4; ++lane) {
+            const float want = max_cos_over_box(frames[lane], lo, hi);
+            ++out.checks;
+            if (std::memcmp(&got[lane], &want, sizeof want) != 0) ++out.mismatches;
+        }
     }
     return out;
 }

@@ -51,4 +51,14 @@ BoundCheck check_mdlc_bounds(uint64_t seed, uint64_t configurations, int kind, b
                              int gather_points, int lights, double bound_scale = 1.0,
                              bool gather_leaves = true);
 
+/// What check_max_cos_lanes() found.
+struct LaneCheck {
+    uint64_t checks = 0, mismatches = 0;
+};
+
+/// The 4-wide max_cos_over_box (FrameLanes, bounds.h) against the one-frame form, lane by
+/// lane and bit for bit, over `count` seeded random boxes (points, boxes around the origin,
+/// on the horizon, scales 1e-4–1e4) and four random frames each (axes along ±z among them).
+LaneCheck check_max_cos_lanes(uint64_t seed, uint64_t count);
+
 }  // namespace manyl
