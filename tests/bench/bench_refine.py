@@ -10,6 +10,9 @@ ray counts equal.
     python3 build.py bench refine [--resolution 64] [--repeats 5] [--baseline DIR]
         [--cases many_lights:lightcuts:cluster,...]
 
+DIR is a directory with a `manyl_core` package in it, e.g. before changing the core:
+`mkdir -p build/baseline-site && cp -a .venv/lib/python3.11/site-packages/manyl_core build/baseline-site/`.
+
 A case is scene:method:rule (scene: many_lights, many_lights_glossy (its ground and box glossy), cornell, local_lights; method: lightcuts or
 mdlc; rule: the method's error rule, cluster or pixel).
 """
