@@ -69,7 +69,7 @@ float spread_bound(const Emitters &e, float cos_emit);
 void grow_by_footprints(const Emitters &e, Vec3 *lo, Vec3 *hi);
 
 /// Up to four Frames side by side for max_cos_over_box: lane f of t[k], b[k] and axis[k] is
-/// coordinate k of frame f's t, b and axis (lanes left unset are zero and give 0).
+/// coordinate k of frame f's t, b and axis (a lane left unset is all zero and gives kCosSlack).
 struct FrameLanes {
     alignas(16) float t[3][4] = {}, b[3][4] = {}, axis[3][4] = {};
     void set(int lane, const Frame &f) {
