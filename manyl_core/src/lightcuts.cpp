@@ -14,7 +14,7 @@ ErrorRule parse_error_rule(const std::string &name) {
 }
 
 Lightcuts::Lightcuts(const LightForest &forest, const GatherPoints &gather, const Materials &materials,
-                     const ShadingOptions &options, LightcutsSettings settings)
+                     const ShadingOptions &options, LightcutsSettings settings, const std::vector<int64_t> &groups)
     : RefineEngine({settings.relative_threshold, settings.max_cut, settings.steps_per_round, settings.active_points,
                     settings.error_rule, settings.error_z}),
       forest_(forest), materials_(materials), options_(options), settings_(settings), result_(gather.size()) {
@@ -29,19 +29,73 @@ Lightcuts::Lightcuts(const LightForest &forest, const GatherPoints &gather, cons
                                     ", got " + std::to_string(settings.estimate_depth));
     if (settings.steps_per_round < 1) throw std::invalid_argument("Lightcuts: steps_per_round must be at least 1");
     if (settings.active_points < 1) throw std::invalid_argument("Lightcuts: active_points must be at least 1");
+    if (settings.member_depth > int32_t(settings.estimate_depth))
+        throw std::invalid_argument("Lightcuts: member_depth must be -1 (auto) or 0 … estimate_depth (" +
+                                    std::to_string(settings.estimate_depth) + "), got " +
+                                    std::to_string(settings.member_depth));
     // The pixel rule chooses its cut with the paper's one representative per cluster (its
     // estimate only scales the threshold) and spends the frontier on the evaluation; the
     // cluster rule estimates from the frontier while it chooses.
     choose_depth_ = settings.error_rule == ErrorRule::kPixel ? 0u : settings.estimate_depth;
     const size_t m = gather.size();
-    set_cuts(m);
-    for (size_t g = 0; g < m; ++g) cuts_[g].bp = make_bound_point(make_shading_point(gather, materials, g));
+    if (!groups.empty() && groups.size() != m)
+        throw std::invalid_argument("Lightcuts: groups has " + std::to_string(groups.size()) + " entries for " +
+                                    std::to_string(m) + " gather points");
+    if (!groups.empty() && settings.error_rule != ErrorRule::kPixel)
+        throw std::invalid_argument("Lightcuts: groups (a shared cut) needs error_rule 'pixel'");
+    // The cuts: one per group, its members in gather order (the first is the leader), ordered by
+    // leader; without groups, one per gather point. A member's draws are keyed by (its group's
+    // key, its rank), which a tile, a region and the tile size do not change.
+    stream_.resize(m);
+    if (groups.empty()) {
+        group_begin_.resize(m + 1);
+        members_.resize(m);
+        for (size_t g = 0; g <= m; ++g) group_begin_[g] = uint32_t(g);
+        for (size_t g = 0; g < m; ++g) members_[g] = uint32_t(g), stream_[g] = g;
+    } else {
+        std::vector<uint32_t> order(m);
+        for (size_t g = 0; g < m; ++g) order[g] = uint32_t(g);
+        std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return groups[a] < groups[b]; });
+        std::vector<std::pair<uint32_t, uint32_t>> runs;  // (leader, position in order)
+        for (size_t i = 0; i < m; ++i)
+            if (i == 0 || groups[order[i]] != groups[order[i - 1]]) runs.push_back({order[i], uint32_t(i)});
+        std::sort(runs.begin(), runs.end());
+        group_begin_.reserve(runs.size() + 1);
+        members_.reserve(m);
+        for (const auto &run : runs) {
+            group_begin_.push_back(uint32_t(members_.size()));
+            const int64_t key = groups[run.first];
+            for (size_t i = run.second; i < m && groups[order[i]] == key; ++i) {
+                stream_[order[i]] = splitmix64_mix(uint64_t(key)) + (i - run.second);
+                members_.push_back(order[i]);
+            }
+        }
+        group_begin_.push_back(uint32_t(m));
+        member_bp_.resize(m);
+        for (size_t g = 0; g < m; ++g) member_bp_[g] = make_bound_point(make_shading_point(gather, materials, g));
+    }
+    set_cuts(group_begin_.size() - 1);
+    for (size_t k = 0; k + 1 < group_begin_.size(); ++k) {
+        const uint32_t leader = members_[group_begin_[k]];
+        cuts_[k].bp = member_bp_.empty() ? make_bound_point(make_shading_point(gather, materials, leader))
+                                         : member_bp_[leader];
+    }
     // The most rays one advance() queues before a refinement step: the frontier of every root
     // (and at least one cluster's evaluation, pixel rule).
     set_min_capacity(std::max(size_t(kLightKinds) << settings.estimate_depth, size_t(kMaxFrontier)), "Lightcuts");
     cut_size_.assign(m, 0);
     cut_estimate_.assign(m, 0.f);
     cut_deviation_.assign(m, 0.f);
+}
+
+// The shared cut's stratum shifts are drawn from the leader's stream, past its own draws.
+constexpr uint64_t kShiftDraws = 1ull << 40;
+
+uint32_t Lightcuts::member_depth(uint32_t members) const {
+    if (settings_.member_depth >= 0) return std::min(uint32_t(settings_.member_depth), settings_.estimate_depth);
+    uint32_t halvings = 0;  // ⌊log2 members⌋, at most estimate_depth
+    while (halvings < settings_.estimate_depth && (members >> (halvings + 1)) > 0) ++halvings;
+    return settings_.estimate_depth - halvings;
 }
 
 const Frontier &Lightcuts::frontier(const LightTree &t, uint32_t node, Frontier *scratch) const {
@@ -154,9 +208,10 @@ void Lightcuts::split(Point &pt, uint32_t g, const Cluster &top, uint32_t, RayBa
 }
 
 // The point's sums from its final cut: every frontier representative's M·G·V × its frontier
-// node's intensity, direct and indirect apart.
-void Lightcuts::finish(uint32_t g) {
-    Point &pt = cuts_[g];
+// node's intensity, direct and indirect apart (the leader's, for a shared cut).
+void Lightcuts::finish(uint32_t k) {
+    Point &pt = cuts_[k];
+    const uint32_t g = members_[group_begin_[k]];
     for (size_t slot = 0; slot < pt.clusters.size(); ++slot) {
         if (slot == pt.free_slot) continue;
         const Cluster &c = pt.clusters[slot];
@@ -178,9 +233,12 @@ void Lightcuts::finish(uint32_t g) {
             }
         }
     }
-    cut_size_[g] = uint32_t(pt.heap.size());
-    cut_estimate_[g] = float(pt.estimate);
-    if (settings_.error_rule == ErrorRule::kPixel) cut_deviation_[g] = float(std::sqrt(cut_variance(pt)));
+    const float deviation = settings_.error_rule == ErrorRule::kPixel ? float(std::sqrt(cut_variance(pt))) : 0.f;
+    for (uint32_t i = group_begin_[k]; i < group_begin_[k + 1]; ++i) {
+        cut_size_[members_[i]] = uint32_t(pt.heap.size());
+        cut_estimate_[members_[i]] = float(pt.estimate);
+        cut_deviation_[members_[i]] = deviation;
+    }
     std::vector<HeapEntry>().swap(pt.heap);
     std::vector<Cluster>().swap(pt.clusters);
     pt.done = true;
@@ -192,53 +250,116 @@ void Lightcuts::finish(uint32_t g) {
 // by the tree's representative whose value chose the cut. Given the cut, the estimate is
 // unbiased, so stopping early where the first stage happened to read high cannot bias it
 // (Kirk & Arvo 1991). Clusters with σ = 0 reach the point with nothing but their leaves.
-// The light is drawn by sample_by_bound (refine.h).
-void Lightcuts::evaluate(uint32_t g, RayBatch &rays, size_t capacity) {
-    Point &pt = cuts_[g];
-    for (; pt.fresh_next < pt.heap.size(); ++pt.fresh_next) {
+// The light is drawn by sample_by_bound (refine.h). A shared cut is evaluated member by member
+// (the header), the leader first.
+void Lightcuts::evaluate(uint32_t k, RayBatch &rays, size_t capacity) {
+    Point &pt = cuts_[k];
+    const uint32_t first = group_begin_[k], members = group_begin_[k + 1] - first;
+    const uint32_t depth = member_depth(members);
+    const uint64_t size = pt.heap.size();
+    for (; pt.fresh_next < uint64_t(members) * size; ++pt.fresh_next) {
         if (rays.n + kMaxFrontier > capacity) return;  // the rest next round
-        const Cluster &c = pt.clusters[pt.heap[pt.fresh_next].slot];
-        if (!c.reaches) continue;  // a leaf (finish() adds it) or no light that reaches the point
-        const LightTree &t = forest_.trees[c.tree];
-        Frontier scratch, scratch_e;
-        const Frontier &chosen = frontier(t, c.node, &scratch);  // the first stage's lights, values c.unit
-        const Frontier &f = frontier_at(t, c.node, settings_.estimate_depth, &scratch_e);
-        uint32_t nodes[kMaxFrontier];
-        frontier_nodes(t, c.node, settings_.estimate_depth, nodes);
-        for (uint32_t j = 0; j < f.count; ++j) {
-            // A leaf is its own light. Otherwise one light drawn by the bounds at this point
-            // (sample_by_bound) stands for its node, weighted by 1 / its probability: unbiased
-            // per channel and per pass, and within the node's bound.
-            uint32_t leaf = nodes[j];
+        const uint32_t rank = uint32_t(pt.fresh_next / size), h = uint32_t(pt.fresh_next % size);
+        const Cluster &c = pt.clusters[pt.heap[h].slot];
+        const uint32_t g = members_[first + rank];
+        if (rank == 0 && !c.reaches) continue;  // a leaf (finish() adds it) or no light that reaches the point
+        evaluate_at(g, rank == 0 ? pt.bp : member_bp_[g], c, depth, h, rank, members, stream_[members_[first]], rays);
+    }
+    finish(k);
+}
+
+void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, const Cluster &c, uint32_t depth, uint64_t draw,
+                            uint32_t rank, uint32_t members, uint64_t group_stream, RayBatch &rays) {
+    const bool leader = rank == 0;
+    const LightTree &t = forest_.trees[c.tree];
+    const LightNode &nd = t.nodes[c.node];
+    // Another member: the first stage's reach test was the leader's.
+    if (!leader && !nd.leaf() &&
+        !(max_component(scale_bound(nd.unit_bound(bp, t.kind, options_), nd.intensity())) > 0.f))
+        return;
+    Frontier scratch;
+    const Frontier *chosen = leader ? &frontier(t, c.node, &scratch) : nullptr;  // the first stage's lights, values c.unit
+    const uint32_t below = settings_.estimate_depth - depth;
+    uint32_t nodes[kMaxFrontier];
+    const uint32_t count = frontier_nodes(t, c.node, depth, nodes);
+    for (uint32_t i = 0; i < count; ++i) {
+        uint32_t parts[kMaxFrontier];
+        const uint32_t np = frontier_nodes(t, nodes[i], below, parts);
+        // The parts that are leaves are their own lights; one of the others, drawn ∝ its bound
+        // at this point (by intensity where no bound says), stands for them all.
+        double bound[kMaxFrontier], total = 0.0, by_intensity = 0.0;
+        for (uint32_t p = 0; p < np; ++p) {
+            bound[p] = 0.0;
+            if (t.nodes[parts[p]].leaf()) continue;
+            bound[p] = np == 1 ? 1.0 : bound_luminance(t.nodes[parts[p]].error_bound(bp, t.kind, options_));
+            total += bound[p];
+            by_intensity += luminance(t.nodes[parts[p]].intensity());
+        }
+        const bool use_intensity = !(total > 0.0) || !std::isfinite(total);
+        if (use_intensity && by_intensity > 0.0)
+            for (uint32_t p = 0; p < np; ++p)
+                if (!t.nodes[parts[p]].leaf()) bound[p] = luminance(t.nodes[parts[p]].intensity());
+        const double sum = use_intensity ? by_intensity : total;
+        int32_t last = -1;  // the last part that may be drawn (takes what rounding leaves of u)
+        for (uint32_t p = 0; p < np; ++p)
+            if (!t.nodes[parts[p]].leaf() && bound[p] > 0.0) last = int32_t(p);
+        // Stratified over the members: member r's number lies in stratum (r + shift) mod n of
+        // [0, 1), the shift drawn per (cut, cluster, node), so each member's number is uniform
+        // (its estimate unbiased) while the n members' draws cover the parts as strata do.
+        double u = uniform01(settings_.seed, stream_[g], 4ull * draw + i);
+        if (members > 1) {
+            const uint32_t shift = uint32_t(uniform01(settings_.seed, group_stream, kShiftDraws + 4ull * draw + i) * members);
+            u = (double((rank + shift) % members) + u) / double(members);
+        }
+        bool drawn = false;
+        for (uint32_t p = 0; p < np; ++p) {
+            uint32_t leaf = parts[p];
             double weight = 1.0;
-            if (!((f.leaf_mask >> j) & 1u))
-                leaf = sample_by_bound(pt.bp, t, nodes[j], uniform01(settings_.seed, g, 4ull * pt.fresh_next + j),
-                                       options_, &weight);
-            if (!(weight > 0.0)) continue;
-            const LightNode &light = t.nodes[leaf];
-            const bool indirect = max_component(light.intensity_indirect) > 0.f;
-            const Vec3 intensity = light.intensity() * float(weight);
-            // A light the first stage evaluated: its value (visibility known) is reused.
-            const int32_t k = chosen.find(leaf);
-            if (k >= 0) {
-                const Vec3 value = c.unit[k] * intensity;
-                result_.add(g, value, indirect);
-                LightSample s;
-                if (options_.clamp > 0.f && max_component(value) > 0.f &&
-                    evaluate_light(t.lights[leaf], pt.bp.sp, options_, &s) && s.unclamped_scale > 1.f) {
-                    result_.clamped++;
-                    result_.clamped_energy_removed += luminance(value) * (s.unclamped_scale - 1.0);
+            if (!t.nodes[leaf].leaf()) {
+                if (drawn || !(bound[p] > 0.0) || !(sum > 0.0)) continue;
+                // The part of u's interval this part takes (the draw among the parts), rescaled.
+                const double share = bound[p] / sum;
+                if (!(u < share) && int32_t(p) != last) {
+                    u -= share;
+                    continue;
                 }
-                continue;
+                drawn = true;
+                const double v = std::min(std::max(u / share, 0.0), std::nextafter(1.0, 0.0));
+                leaf = sample_by_bound(bp, t, parts[p], v, options_, &weight);
+                weight /= share;
             }
-            LightSample s;
-            if (!evaluate_light(t.lights[leaf], pt.bp.sp, options_, &s)) continue;
-            const Vec3 value = s.value * intensity;
-            const float removed = s.unclamped_scale > 1.f ? float(luminance(value) * (s.unclamped_scale - 1.0)) : 0.f;
-            queue_fresh(g, s, {value, indirect, removed}, rays);
+            if (!(weight > 0.0)) continue;
+            add_light(g, bp, t, leaf, weight, chosen, chosen ? c.unit : nullptr, rays);
         }
     }
-    finish(g);
+}
+
+void Lightcuts::add_light(uint32_t g, const BoundPoint &bp, const LightTree &t, uint32_t leaf, double weight,
+                          const Frontier *chosen, const Vec3 *known, RayBatch &rays) {
+    // A leaf is its own light. Otherwise one light drawn by the bounds at this point
+    // (sample_by_bound) stands for its node, weighted by 1 / its probability: unbiased
+    // per channel and per pass, and within the node's bound.
+    const LightNode &light = t.nodes[leaf];
+    const bool indirect = max_component(light.intensity_indirect) > 0.f;
+    const Vec3 intensity = light.intensity() * float(weight);
+    // A light the first stage evaluated: its value (visibility known) is reused.
+    const int32_t k = chosen ? chosen->find(leaf) : -1;
+    if (k >= 0) {
+        const Vec3 value = known[k] * intensity;
+        result_.add(g, value, indirect);
+        LightSample s;
+        if (options_.clamp > 0.f && max_component(value) > 0.f && evaluate_light(t.lights[leaf], bp.sp, options_, &s) &&
+            s.unclamped_scale > 1.f) {
+            result_.clamped++;
+            result_.clamped_energy_removed += luminance(value) * (s.unclamped_scale - 1.0);
+        }
+        return;
+    }
+    LightSample s;
+    if (!evaluate_light(t.lights[leaf], bp.sp, options_, &s)) return;
+    const Vec3 value = s.value * intensity;
+    const float removed = s.unclamped_scale > 1.f ? float(luminance(value) * (s.unclamped_scale - 1.0)) : 0.f;
+    queue_fresh(g, s, {value, indirect, removed}, rays);
 }
 
 // Refinement is bound by memory latency: a point's heap, its worst cluster, that cluster's

@@ -22,6 +22,20 @@
 // flight, the rounds and the stop test are the refinement engine's (refine.h), shared with
 // mdlc: in one round a point refines step after step counting its in-flight representatives
 // as visible, which refines exactly the clusters one step per round would (test04c).
+//
+// A shared cut (pixel rule, `groups`: a pixel's camera samples; issue 13's anti-aliasing). The
+// gather points of a group share one cut: the first stage chooses it once, at the group's first
+// point (its leader), and the second stage evaluates it at every member's own gather point with
+// its own fresh representatives. Given the cut, each member's estimate is unbiased (any cut with
+// fresh draws is), so sharing cannot bias the pixel. A member estimates a cluster from its
+// frontier at estimate_depth D as one point does, its leaves exactly (a ray each: only the
+// leader's first-stage values are known), but with fewer draws for the rest: per node of the
+// cluster's frontier at `member_depth` d, one light of its descendants at D that are not leaves,
+// the descendant drawn ∝ its bound. With n members and n · 2^d ≥ 2^D, the mean of the n
+// estimates has the deviation bound the first stage stopped on (where the members' bounds are the
+// leader's): a node's parts at D have bounds b_j summing to its b, so (Σ b_j / 2)² ≤ 2^(D−d) ·
+// Σ (b_j / 2)², and n members divide the variance by n. At n = 4, d = 0: one ray a member per
+// cluster besides its leaves, the rays of one point at D = 2.
 #pragma once
 
 #include <string>
@@ -45,6 +59,9 @@ struct LightcutsSettings {
     /// Pixel rule: the multiple of the deviation bound that must stay below the threshold.
     float error_z = 0.3f;
     uint64_t seed = 0;                 ///< the pixel rule's fresh representatives
+    /// Shared cut: the frontier depth of a member's draws (the header); -1: estimate_depth −
+    /// ⌊log2 members⌋.
+    int32_t member_depth = -1;
 };
 
 /// Largest estimate_depth: a frontier of at most 4 nodes (depth 2 meets issue 4's accuracy,
@@ -71,8 +88,10 @@ static_assert(sizeof(LightcutsCluster) == 64, "a cluster is one cache line");
 
 class Lightcuts final : public RefineEngine<Lightcuts, LightcutsCluster, LightcutsPoint> {
 public:
+    /// `groups` (pixel rule only): a key per gather point; the points of one key share a cut
+    /// (the header), the first of them chooses it. Empty: every point has its own cut.
     Lightcuts(const LightForest &forest, const GatherPoints &gather, const Materials &materials,
-              const ShadingOptions &options, LightcutsSettings settings);
+              const ShadingOptions &options, LightcutsSettings settings, const std::vector<int64_t> &groups = {});
     const MethodResult &result() const { return result_; }
     /// Nodes in each gather point's final cut (0 until the point is finished).
     const std::vector<uint32_t> &cut_size() const { return cut_size_; }
@@ -80,6 +99,10 @@ public:
     const std::vector<float> &cut_estimate() const { return cut_estimate_; }
     /// Per gather point, the luminance of the cut's deviation bound √Σσ² (pixel rule; 0 otherwise).
     const std::vector<float> &cut_deviation() const { return cut_deviation_; }
+    /// How many cuts were chosen (the groups; the gather points without `groups`).
+    size_t cuts() const { return cuts_.size(); }
+    /// The frontier depth a member of a group of `members` points draws from (the header).
+    uint32_t member_depth(uint32_t members) const;
 
 private:
     friend class RefineEngine<Lightcuts, LightcutsCluster, LightcutsPoint>;
@@ -102,8 +125,18 @@ private:
     void split(Point &pt, uint32_t g, const Cluster &top, uint32_t top_slot, RayBatch &rays);
     /// Pixel rule, second stage: rays for fresh representatives of the chosen cut's frontier
     /// nodes that are not leaves; finishes the point once all are out.
-    void evaluate(uint32_t g, RayBatch &rays, size_t capacity);
-    void finish(uint32_t g);
+    void evaluate(uint32_t k, RayBatch &rays, size_t capacity);
+    /// Fresh representatives of cluster `c` of the chosen cut at gather point g (bound point
+    /// bp), member `rank` of `members`: one light per node of its frontier at `depth`, keyed by
+    /// (g's stream, draw), stratified over the members (group_stream); rank 0, the leader,
+    /// chose the cut, so the first stage's values there are reused.
+    void evaluate_at(uint32_t g, const BoundPoint &bp, const Cluster &c, uint32_t depth, uint64_t draw, uint32_t rank,
+                     uint32_t members, uint64_t group_stream, RayBatch &rays);
+    /// One light of the cut's estimate at g: a ray for it (the value reused where `chosen`,
+    /// the leader's first-stage frontier with values `known`, holds it).
+    void add_light(uint32_t g, const BoundPoint &bp, const LightTree &t, uint32_t leaf, double weight,
+                   const Frontier *chosen, const Vec3 *known, RayBatch &rays);
+    void finish(uint32_t k);
     void add_fresh(uint32_t g, const FreshRay &fr);
     void count_rays(size_t count) { result_.shadow_rays += count; }
     void prefetch_ahead(size_t cursor, const std::vector<uint32_t> &open) const;
@@ -113,6 +146,10 @@ private:
     ShadingOptions options_;
     LightcutsSettings settings_;
     uint32_t choose_depth_ = 0;  ///< the frontier depth of the first stage's estimate
+    /// The gather points of cut k: members_[group_begin_[k] … group_begin_[k + 1]), its leader first.
+    std::vector<uint32_t> group_begin_, members_;
+    std::vector<uint64_t> stream_;        ///< per gather point, the key of its fresh draws
+    std::vector<BoundPoint> member_bp_;   ///< per gather point (shared cuts only; the leader's is the cut's)
     std::vector<uint32_t> cut_size_;
     std::vector<float> cut_estimate_, cut_deviation_;
     MethodResult result_;

@@ -79,13 +79,19 @@ class LightcutsMethod(Method):
             "dropped_zero_intensity": forest.dropped_zero,
         }
 
-    def client(self, ctx, gather, tile_seed: int = 0):
+    def client(self, ctx, gather, tile_seed: int = 0, groups=None):
         return _core.Lightcuts(ctx.prepared["forest"], gather, ctx.materials, ctx.options,
                                threshold=ctx.settings.threshold, max_cut=ctx.settings.max_cut,
                                estimate_depth=ctx.settings.estimate_depth, error_rule=ctx.settings.error_rule,
-                               error_z=ctx.settings.error_z, seed=mix_seed(ctx.settings.seed, tile_seed))
+                               error_z=ctx.settings.error_z, seed=mix_seed(ctx.settings.seed, tile_seed),
+                               groups=groups, member_depth=ctx.settings.share_depth)
 
     def client_for(self, ctx, buffer, gather):
+        if ctx.settings.shares_cut():
+            # A pixel's camera samples share one cut (lightcuts.h), grouped as mdlc's gather tree
+            # (a specular path's entry alone); its draws are keyed by pixel: the same for any tiling.
+            groups = np.ascontiguousarray(buffer.groups(ctx.image_size[0] * ctx.image_size[1]), np.int64)
+            return self.client(ctx, gather, 0, groups)
         # Each tile draws its own fresh representatives (pixel rule): keyed by its first pixel.
         return self.client(ctx, gather, int(buffer.pixel[0]) + 1 if len(buffer.pixel) else 0)
 
@@ -94,6 +100,9 @@ class LightcutsMethod(Method):
 
     def finish(self, ctx, client):
         accumulate_cut_stats(ctx, "lightcuts", "gather_points", client.cut_size, client)
+        s = ctx.stats["lightcuts"]
+        s["share_cut"] = ctx.settings.shares_cut()
+        s["cuts"] = s.get("cuts", 0) + int(client.cuts)   # shared: one per pixel (and specular path entry)
 
 
 class MdlcMethod(LightcutsMethod):

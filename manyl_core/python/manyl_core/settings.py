@@ -28,6 +28,10 @@ class RenderSettings:
                                   # "cluster" (Walter 2006, per pair; its error grows with spp)
     error_z: float = 0.3          # pixel rule: stop when error_z × √Σσ² ≤ threshold × estimate (σ ≤ bound/2;
                                   # 0.3 meets issue 13's targets on bench_error's scenes)
+    share_cut: bool = True        # pixel rule, spp > 1: a pixel's camera samples share one cut, chosen
+                                  # at its first sample and evaluated at each (lightcuts.h, shared cut)
+    share_depth: int = -1         # … the frontier depth of each sample's draws; -1: estimate_depth −
+                                  # ⌊log2 samples⌋ (the first stage's deviation bound; 0 at 4 spp)
     rows: int = 300               # MRCS sampled rows (pixels)
     columns: int = 900            # MRCS clusters (rendered columns), per slice
     mrcs_slices: int = 1          # MRCS: image slices, each with its own rows, clustering and columns
@@ -84,11 +88,18 @@ class RenderSettings:
             raise ValueError(f"error_z must be > 0, got {self.error_z!r}")
         if self.estimate_depth not in (0, 1, 2):
             raise ValueError(f"estimate_depth must be 0, 1 or 2, got {self.estimate_depth!r}")
+        if self.share_depth != -1 and self.share_depth not in range(self.estimate_depth + 1):
+            raise ValueError(f"share_depth must be -1 (auto) or 0 … estimate_depth ({self.estimate_depth}), "
+                             f"got {self.share_depth!r}")
         if not 0.0 <= self.threshold < 1.0:
             raise ValueError(f"threshold must be in [0, 1), got {self.threshold!r}")
         self.path_limits()  # validates the bounces and splits
         if self.clamp is not None and not self.clamp >= 0.0:
             raise ValueError(f"clamp must be ≥ 0 (0 = off) or None (auto), got {self.clamp!r}")
+
+    def shares_cut(self) -> bool:
+        """Whether lightcuts shares each pixel's cut among its camera samples (share_cut)."""
+        return bool(self.share_cut) and self.error_rule == "pixel" and self.spp > 1
 
     def tile_side(self) -> int:
         """Pixels per tile side: `tile_size`, smaller when there are many samples per pixel, so
