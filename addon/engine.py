@@ -96,7 +96,7 @@ def render_settings(props, threads: int = 0, scene=None) -> manyl_core.RenderSet
     return manyl_core.RenderSettings(threads=threads, pixel_filter=pixel_filter, filter_width=filter_width, **paths,
         method=METHOD_NAMES[props.method], threshold=props.threshold / 100.0, max_cut=props.max_cut,
         error_rule=ERROR_RULE_NAMES[props.error_rule], mdlc_error_rule=ERROR_RULE_NAMES[props.mdlc_error_rule],
-        rows=props.rows, columns=props.columns,
+        share_cut=props.share_cut, rows=props.rows, columns=props.columns,
         light_budget=props.light_budget, indirect=props.indirect, vpls=props.vpls, bounces=bounces, clamp=clamp,
         spp=props.spp, seed=props.seed)
 

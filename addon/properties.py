@@ -33,6 +33,9 @@ class ManylightsSettings(bpy.types.PropertyGroup):
                                   description="Multidimensional lightcuts: what the threshold bounds "
                                               "(the pixel rule's error falls with the samples per pixel; "
                                               "Walter 2006's per-pair rule grows with them)")
+    share_cut: BoolProperty(name="Share Pixel Cut", default=True,
+                            description="Lightcuts, pixel rule, several samples: a pixel's samples share one cut, "
+                                        "chosen at its first sample and evaluated at each with its own draws")
     max_cut: IntProperty(
         name="Max Cut", default=1000, min=1, soft_max=10000,
         description="Largest number of clusters per pixel; bounds the cost of the hardest pixels")

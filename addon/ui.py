@@ -51,6 +51,7 @@ class MANYL_PT_render(bpy.types.Panel):
         col.prop(s, "threshold")
         col.prop(s, "error_rule")
         col.prop(s, "mdlc_error_rule")
+        col.prop(s, "share_cut")
         col.prop(s, "max_cut")
         col = layout.column(heading="Row-Column")
         col.active = s.method == "MRCS"

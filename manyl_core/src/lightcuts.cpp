@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -82,7 +83,10 @@ Lightcuts::Lightcuts(const LightForest &forest, const GatherPoints &gather, cons
     }
     // The most rays one advance() queues before a refinement step: the frontier of every root
     // (and at least one cluster's evaluation, pixel rule).
-    set_min_capacity(std::max(size_t(kLightKinds) << settings.estimate_depth, size_t(kMaxFrontier)), "Lightcuts");
+    // (and a shared cut's member, at most kMaxPieces pieces of a cluster).
+    set_min_capacity(std::max({size_t(kLightKinds) << settings.estimate_depth, size_t(kMaxFrontier),
+                               groups.empty() ? size_t(0) : size_t(kMaxPieces * kMaxFrontier)}),
+                     "Lightcuts");
     cut_size_.assign(m, 0);
     cut_estimate_.assign(m, 0.f);
     cut_deviation_.assign(m, 0.f);
@@ -257,31 +261,76 @@ void Lightcuts::evaluate(uint32_t k, RayBatch &rays, size_t capacity) {
     const uint32_t first = group_begin_[k], members = group_begin_[k + 1] - first;
     const uint32_t depth = member_depth(members);
     const uint64_t size = pt.heap.size();
+    // A member splits a cluster whose deviation bound at its point exceeds this (the header):
+    // twice the leader's largest, or the pixel's allowed error shared equally by the clusters.
+    const double limit = size == 0 ? 0.0 : std::max(2.0 * double(pt.heap.front().bound),
+        double(settings_.relative_threshold) * std::max(pt.estimate, 0.0) /
+            (double(settings_.error_z) * std::sqrt(double(size))));
     for (; pt.fresh_next < uint64_t(members) * size; ++pt.fresh_next) {
-        if (rays.n + kMaxFrontier > capacity) return;  // the rest next round
         const uint32_t rank = uint32_t(pt.fresh_next / size), h = uint32_t(pt.fresh_next % size);
+        if (rays.n + (rank == 0 ? kMaxFrontier : kMaxPieces * kMaxFrontier) > capacity) return;  // the rest next round
         const Cluster &c = pt.clusters[pt.heap[h].slot];
         const uint32_t g = members_[first + rank];
         if (rank == 0 && !c.reaches) continue;  // a leaf (finish() adds it) or no light that reaches the point
-        evaluate_at(g, rank == 0 ? pt.bp : member_bp_[g], c, depth, h, rank, members, stream_[members_[first]], rays);
+        evaluate_at(g, rank == 0 ? pt.bp : member_bp_[g], c, depth, h, rank, members, stream_[members_[first]],
+                    limit, rays);
     }
     finish(k);
 }
 
+// A member's deviation bound of `node` at its point, as the first stage's (the frontier at
+// estimate_depth, σ_j ≤ b_j / 2 for the nodes that are not leaves); 0: no light reaches it.
+double Lightcuts::member_sigma(const BoundPoint &bp, const LightTree &t, uint32_t node) const {
+    const LightNode &nd = t.nodes[node];
+    if (nd.leaf()) return 0.0;
+    const Vec3 unit = nd.unit_bound(bp, t.kind, options_);
+    if (!(max_component(scale_bound(unit, nd.intensity())) > 0.f)) return 0.0;
+    Frontier scratch;
+    const Frontier &f = frontier_at(t, node, settings_.estimate_depth, &scratch);
+    double variance = 0.0;
+    for (uint32_t j = 0; j < f.count; ++j)
+        if (!((f.leaf_mask >> j) & 1u)) {
+            const double b = bound_luminance(scale_bound(unit, f.intensity(j)));
+            variance += 0.25 * b * b;
+        }
+    return variance > 0.0 ? std::sqrt(variance) : std::numeric_limits<double>::min();
+}
+
 void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, const Cluster &c, uint32_t depth, uint64_t draw,
-                            uint32_t rank, uint32_t members, uint64_t group_stream, RayBatch &rays) {
+                            uint32_t rank, uint32_t members, uint64_t group_stream, double limit, RayBatch &rays) {
     const bool leader = rank == 0;
     const LightTree &t = forest_.trees[c.tree];
-    const LightNode &nd = t.nodes[c.node];
-    // Another member: the first stage's reach test was the leader's.
-    if (!leader && !nd.leaf() &&
-        !(max_component(scale_bound(nd.unit_bound(bp, t.kind, options_), nd.intensity())) > 0.f))
-        return;
+    // The nodes estimated: the cluster itself at the leader. At another member, the cluster split
+    // by its bounds at that point (no rays, so the split is the same whatever is drawn) until
+    // each piece's deviation bound is within `limit`, or is a leaf, or kMaxPieces are made: where
+    // the member sees the cluster close up (a light the leader saw from afar), its draws stay
+    // within the bounds the leader's cut met. Pieces no light of which reaches it are dropped.
+    uint32_t pieces[kMaxPieces], count_pieces = 0;
+    if (leader) {
+        pieces[count_pieces++] = c.node;
+    } else {
+        uint32_t stack[kMaxPieces];
+        uint32_t top = 0;
+        stack[top++] = c.node;
+        while (top > 0) {
+            const uint32_t node = stack[--top];
+            const LightNode &nd = t.nodes[node];
+            const double sigma = nd.leaf() ? 0.0 : member_sigma(bp, t, node);
+            if (!nd.leaf() && sigma == 0.0) continue;  // nothing of it reaches this point
+            if (nd.leaf() || sigma <= limit || count_pieces + top + 2 > kMaxPieces) {
+                pieces[count_pieces++] = node;
+                continue;
+            }
+            stack[top++] = uint32_t(nd.child[1]);
+            stack[top++] = uint32_t(nd.child[0]);
+        }
+    }
     Frontier scratch;
     const Frontier *chosen = leader ? &frontier(t, c.node, &scratch) : nullptr;  // the first stage's lights, values c.unit
     const uint32_t below = settings_.estimate_depth - depth;
+    for (uint32_t piece = 0; piece < count_pieces; ++piece) {
     uint32_t nodes[kMaxFrontier];
-    const uint32_t count = frontier_nodes(t, c.node, depth, nodes);
+    const uint32_t count = frontier_nodes(t, pieces[piece], depth, nodes);
     for (uint32_t i = 0; i < count; ++i) {
         uint32_t parts[kMaxFrontier];
         const uint32_t np = frontier_nodes(t, nodes[i], below, parts);
@@ -306,7 +355,8 @@ void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, const Cluster &c, 
         // Stratified over the members: member r's number lies in stratum (r + shift) mod n of
         // [0, 1), the shift drawn per (cut, cluster, node), so each member's number is uniform
         // (its estimate unbiased) while the n members' draws cover the parts as strata do.
-        double u = uniform01(settings_.seed, stream_[g], 4ull * draw + i);
+        const uint64_t key = leader ? 4ull * draw + i : 4ull * (kMaxPieces * draw + piece) + i;
+        double u = uniform01(settings_.seed, stream_[g], key);
         if (members > 1) {
             const uint32_t shift = uint32_t(uniform01(settings_.seed, group_stream, kShiftDraws + 4ull * draw + i) * members);
             u = (double((rank + shift) % members) + u) / double(members);
@@ -331,6 +381,7 @@ void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, const Cluster &c, 
             if (!(weight > 0.0)) continue;
             add_light(g, bp, t, leaf, weight, chosen, chosen ? c.unit : nullptr, rays);
         }
+    }
     }
 }
 

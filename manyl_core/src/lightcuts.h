@@ -68,6 +68,8 @@ struct LightcutsSettings {
 /// bench_lightcuts).
 constexpr uint32_t kMaxEstimateDepth = Frontier::kDepth;
 constexpr uint32_t kMaxFrontier = 1u << kMaxEstimateDepth;
+/// Shared cut: the most pieces a member splits one cluster into (the header).
+constexpr uint32_t kMaxPieces = 16;
 
 /// The cut's state of a gather point beyond the engine's (refine.h).
 struct LightcutsPoint {
@@ -131,7 +133,9 @@ private:
     /// (g's stream, draw), stratified over the members (group_stream); rank 0, the leader,
     /// chose the cut, so the first stage's values there are reused.
     void evaluate_at(uint32_t g, const BoundPoint &bp, const Cluster &c, uint32_t depth, uint64_t draw, uint32_t rank,
-                     uint32_t members, uint64_t group_stream, RayBatch &rays);
+                     uint32_t members, uint64_t group_stream, double limit, RayBatch &rays);
+    /// A member's deviation bound of `node` at bp (as the first stage's); 0: no light of it reaches bp.
+    double member_sigma(const BoundPoint &bp, const LightTree &t, uint32_t node) const;
     /// One light of the cut's estimate at g: a ray for it (the value reused where `chosen`,
     /// the leader's first-stage frontier with values `known`, holds it).
     void add_light(uint32_t g, const BoundPoint &bp, const LightTree &t, uint32_t leaf, double weight,

@@ -2,7 +2,8 @@
 and the anti-aliasing default (issue 13: a pixel filter over several samples at ≤ 2× the time).
 
     python3 build.py bench mdlc [--scenes cornell,local] [--spp 1,4,16,64] [--pixels 96]
-                                [--cornell-lights 20000] [--seed 1] [--default 4,16]
+                                [--cornell-lights 20000] [--seed 1] [--default 4,16] [--share -1,1,2]
+                                [--default-mdlc 1] [--default-cluster 1] [--repeats 3] [--skip sweep]
 
 Scenes: `cornell` — the Cornell box 32×32 with its real area light, --cornell-lights lights
 (half area-light samples, half one-bounce VPLs: cornell_lights.py); `local` — tests/scenes.py
@@ -13,8 +14,10 @@ per pixel and image mean against exhaustive at the same spp, shadow rays per pix
 lightcuts with Walter's cluster rule (RenderSettings' default) and the pixel rule, mdlc with
 its pixel rule (the default, mdlc.h) and Walter 2006's per-pair rule.
 Default: the whole image, camera rays and shading timed (the lights and trees are the same for
-every setting), for today's default (lightcuts, spp 1) and mdlc at the --default spps; the time
-ratio to today's default, and the error against exhaustive at the same spp on the subset.
+every setting), for today's default (lightcuts, spp 1) and, at the --default spps, lightcuts'
+pixel rule with the shared pixel cut (each --share depth) and without, and mdlc; the time
+ratio to today's default and to the pixel rule at spp 1, the camera samples' Python gather
+time (included in the seconds), and the error against exhaustive at the same spp on the subset.
 Exhaustive references are cached in build/bench (keyed by scene, spp, pixels and lights).
 """
 from __future__ import annotations
@@ -46,7 +49,8 @@ CACHE = ROOT / "build" / "bench"
 
 # (label, method, settings) of the sweep.
 RUNS = [("lightcuts cluster", "lightcuts", {"error_rule": "cluster"}),
-        ("lightcuts pixel", "lightcuts", {"error_rule": "pixel"}),
+        ("lightcuts pixel", "lightcuts", {"error_rule": "pixel"}),   # a shared pixel cut at spp > 1
+        ("lightcuts own cuts", "lightcuts", {"error_rule": "pixel", "share_cut": False}),
         ("mdlc pixel", "mdlc", {"mdlc_error_rule": "pixel"}),
         ("mdlc cluster", "mdlc", {"mdlc_error_rule": "cluster"})]
 
@@ -130,18 +134,27 @@ def sweep(name, args):
 
 
 def default(name, args):
-    """Today's default (lightcuts, spp 1) against mdlc at the --default spps, whole image."""
+    """Today's default (lightcuts, spp 1) against anti-aliased candidates at the --default spps,
+    whole image: lightcuts' pixel rule with the shared pixel cut (lightcuts.h; each --share
+    depth), without it, and mdlc."""
     scene, lights, tracer, key = setup(name, args)
     n = scene.camera.width * scene.camera.height
-    candidates = [("lightcuts", 1, {})] + [("mdlc", s, {}) for s in map(int, args.default.split(","))]
-    candidates += [("lightcuts", s, {"error_rule": "pixel"}) for s in map(int, args.default.split(","))]
+    spps = [int(s) for s in args.default.split(",")]
+    candidates = [("lightcuts", 1, {}), ("lightcuts", 1, {"error_rule": "pixel"})]
+    for s in spps:
+        candidates += [("lightcuts", s, {"error_rule": "pixel", "share_depth": int(d)}) for d in args.share.split(",")]
+        candidates += [("lightcuts", s, {"error_rule": "pixel", "share_cut": False})]
+        if args.default_mdlc:
+            candidates += [("mdlc", s, {})]
     if args.default_cluster:  # the cheap ways to share work among samples, with Walter's rules
         candidates += [(m, s, {"error_rule": "cluster", "mdlc_error_rule": "cluster"})
-                       for s in map(int, args.default.split(",")) for m in ("lightcuts", "mdlc")]
+                       for s in spps for m in ("lightcuts", "mdlc")]
     print(f"\n[{name}] anti-aliasing default: camera rays + shading of the whole image ({n} pixels), "
           f"medians of {args.repeats} alternating runs; error on {args.pixels} pixels against exhaustive at the same spp")
-    print(f"  {'method':<12}{'spp':>4}  {'rule':<8}{'seconds':>9}{'× today':>9}{'rel RMSE':>10}{'mean rel':>10}{'rays/px':>10}")
+    print(f"  {'method':<10}{'spp':>4}  {'rule':<16}{'seconds':>9}{'gather':>8}{'× today':>9}{'× px 1':>8}"
+          f"{'rel RMSE':>10}{'mean rel':>10}{'img mean':>10}{'rays/px':>10}")
     times = {i: [] for i in range(len(candidates))}
+    gather_times = {i: [] for i in range(len(candidates))}
     results = {}
     for _ in range(args.repeats):
         for i, (method, spp, extra) in enumerate(candidates):
@@ -150,18 +163,26 @@ def default(name, args):
             REGISTRY["lightcuts"].prepare(ctx)
             t0 = time.perf_counter()
             lit, gather, pick = samples(scene, tracer, spp, args)
+            gather_times[i].append(time.perf_counter() - t0)
             img, rays, _ = shade(method, ctx, lit, tracer, n)
             times[i].append(time.perf_counter() - t0)
             results[i] = (img, rays, gather, pick, len(np.unique(lit.pixel)))
-    today = np.median(times[0])
+    today, pixel1 = np.median(times[0]), np.median(times[1])
     for i, (method, spp, extra) in enumerate(candidates):
         img, rays, gather, pick, lit_pixels = results[i]
         ref, _ = reference(scene, lights, tracer, gather, key, spp, args)
         a, b = img[pick], ref[pick]
-        rule = (extra.get("mdlc_error_rule", "pixel") if method == "mdlc" else extra.get("error_rule", "cluster"))
+        if method == "mdlc":
+            rule = extra.get("mdlc_error_rule", "pixel")
+        else:
+            rule = extra.get("error_rule", "cluster")
+            if rule == "pixel" and spp > 1:
+                shared = mc.RenderSettings(spp=spp, **extra)
+                rule += f" share d{extra['share_depth']}" if shared.shares_cut() else " own cuts"
         t = np.median(times[i])
-        print(f"  {method:<12}{spp:>4}  {rule:<8}{t:>9.3f}{t / today:>8.2f}×{100 * relative_rmse(a, b):>9.3f}%"
-              f"{100 * mean_relative_error(a, b):>9.3f}%{rays / lit_pixels:>10.0f}")
+        print(f"  {method:<10}{spp:>4}  {rule:<16}{t:>9.3f}{np.median(gather_times[i]):>8.3f}{t / today:>8.2f}×"
+              f"{t / pixel1:>7.2f}×{100 * relative_rmse(a, b):>9.3f}%{100 * mean_relative_error(a, b):>9.3f}%"
+              f"{100 * (a.mean() / b.mean() - 1):>+9.3f}%{rays / lit_pixels:>10.0f}")
 
 
 def main() -> None:
@@ -174,6 +195,9 @@ def main() -> None:
     p.add_argument("--default", default="4,16", help="mdlc spps against today's default ('' for none)")
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--default-cluster", type=int, default=1, help="also lightcuts and mdlc with Walter's rules")
+    p.add_argument("--default-mdlc", type=int, default=1, help="also mdlc's pixel rule")
+    p.add_argument("--share", default="-1,1,2",
+                   help="share_depth of the shared pixel cut's candidates (-1: auto, lightcuts.h)")
     p.add_argument("--skip", default="", help="comma list of: sweep, default")
     args = p.parse_args()
     print(f"bench_mdlc: {' '.join(sys.argv[1:]) or '(defaults)'}")
