@@ -84,16 +84,23 @@ def test02_the_error_falls_with_samples(rng):
     assert errors[4, 2] < errors[4, -1], errors
 
 
-@pytest.mark.parametrize("change", ["threads", "tile_size"])
+@pytest.mark.parametrize("change", ["threads", "tile_size", "glass"])
 def test03_image_does_not_depend_on_threads_or_tiles(change):
     """The shared cut's draws are keyed by the pixel and the sample's rank in it, not by the tile:
-    1 or 3 threads, tiles of 5 or 24 pixels, bit-identical passes."""
-    box = cornell_box(24, 24, light="area")
+    1 or 3 threads, tiles of 5 or 24 pixels, bit-identical passes; through mirrors and glass a
+    specular path's entry has a cut of its own (GatherBuffer.groups), so there are more cuts
+    than pixels and fewer than gather points."""
+    from blend_scenes import light_scenes as ls
+    box = (ls.to_scene(ls.cornell_specular_spec(16, 16, light="area", segments=16, rings=8)) if change == "glass"
+           else cornell_box(24, 24, light="area"))
     base = dict(method="lightcuts", error_rule="pixel", spp=4, light_budget=600, vpls=600, bounces=1, seed=5)
     pairs = {"threads": ({"threads": 1, "tile_size": 8}, {"threads": 3, "tile_size": 8}),
-             "tile_size": ({"threads": 1, "tile_size": 5}, {"threads": 1, "tile_size": 24})}[change]
+             "tile_size": ({"threads": 1, "tile_size": 5}, {"threads": 1, "tile_size": 24}),
+             "glass": ({"threads": 1, "tile_size": 5}, {"threads": 2, "tile_size": 16})}[change]
     a, b = (mc.render(box, mc.RenderSettings(**base, **extra)) for extra in pairs)
     assert a.stats["lightcuts"]["share_cut"] and a.stats["lightcuts"]["cuts"] < a.stats["gather_points"]
+    if change == "glass":
+        assert a.stats["lightcuts"]["cuts"] > np.sum(a.passes["Depth"] < 1e9)
     for name in a.passes:
         np.testing.assert_array_equal(a.passes[name], b.passes[name], err_msg=name)
     assert a.passes["Combined"][..., :3].max() > 0
