@@ -326,62 +326,64 @@ void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, const Cluster &c, 
         }
     }
     Frontier scratch;
-    const Frontier *chosen = leader ? &frontier(t, c.node, &scratch) : nullptr;  // the first stage's lights, values c.unit
+    // The first stage's lights at the leader, their values c.unit.
+    const Frontier *chosen = leader ? &frontier(t, c.node, &scratch) : nullptr;
     const uint32_t below = settings_.estimate_depth - depth;
     for (uint32_t piece = 0; piece < count_pieces; ++piece) {
-    uint32_t nodes[kMaxFrontier];
-    const uint32_t count = frontier_nodes(t, pieces[piece], depth, nodes);
-    for (uint32_t i = 0; i < count; ++i) {
-        uint32_t parts[kMaxFrontier];
-        const uint32_t np = frontier_nodes(t, nodes[i], below, parts);
-        // The parts that are leaves are their own lights; one of the others, drawn ∝ its bound
-        // at this point (by intensity where no bound says), stands for them all.
-        double bound[kMaxFrontier], total = 0.0, by_intensity = 0.0;
-        for (uint32_t p = 0; p < np; ++p) {
-            bound[p] = 0.0;
-            if (t.nodes[parts[p]].leaf()) continue;
-            bound[p] = np == 1 ? 1.0 : bound_luminance(t.nodes[parts[p]].error_bound(bp, t.kind, options_));
-            total += bound[p];
-            by_intensity += luminance(t.nodes[parts[p]].intensity());
-        }
-        const bool use_intensity = !(total > 0.0) || !std::isfinite(total);
-        if (use_intensity && by_intensity > 0.0)
-            for (uint32_t p = 0; p < np; ++p)
-                if (!t.nodes[parts[p]].leaf()) bound[p] = luminance(t.nodes[parts[p]].intensity());
-        const double sum = use_intensity ? by_intensity : total;
-        int32_t last = -1;  // the last part that may be drawn (takes what rounding leaves of u)
-        for (uint32_t p = 0; p < np; ++p)
-            if (!t.nodes[parts[p]].leaf() && bound[p] > 0.0) last = int32_t(p);
-        // Stratified over the members: member r's number lies in stratum (r + shift) mod n of
-        // [0, 1), the shift drawn per (cut, cluster, node), so each member's number is uniform
-        // (its estimate unbiased) while the n members' draws cover the parts as strata do.
-        const uint64_t key = leader ? 4ull * draw + i : 4ull * (kMaxPieces * draw + piece) + i;
-        double u = uniform01(settings_.seed, stream_[g], key);
-        if (members > 1) {
-            const uint32_t shift = uint32_t(uniform01(settings_.seed, group_stream, kShiftDraws + 4ull * draw + i) * members);
-            u = (double((rank + shift) % members) + u) / double(members);
-        }
-        bool drawn = false;
-        for (uint32_t p = 0; p < np; ++p) {
-            uint32_t leaf = parts[p];
-            double weight = 1.0;
-            if (!t.nodes[leaf].leaf()) {
-                if (drawn || !(bound[p] > 0.0) || !(sum > 0.0)) continue;
-                // The part of u's interval this part takes (the draw among the parts), rescaled.
-                const double share = bound[p] / sum;
-                if (!(u < share) && int32_t(p) != last) {
-                    u -= share;
-                    continue;
-                }
-                drawn = true;
-                const double v = std::min(std::max(u / share, 0.0), std::nextafter(1.0, 0.0));
-                leaf = sample_by_bound(bp, t, parts[p], v, options_, &weight);
-                weight /= share;
+        uint32_t nodes[kMaxFrontier];
+        const uint32_t count = frontier_nodes(t, pieces[piece], depth, nodes);
+        for (uint32_t i = 0; i < count; ++i) {
+            uint32_t parts[kMaxFrontier];
+            const uint32_t np = frontier_nodes(t, nodes[i], below, parts);
+            // The parts that are leaves are their own lights; one of the others, drawn ∝ its bound
+            // at this point (by intensity where no bound says), stands for them all.
+            double bound[kMaxFrontier], total = 0.0, by_intensity = 0.0;
+            for (uint32_t p = 0; p < np; ++p) {
+                bound[p] = 0.0;
+                if (t.nodes[parts[p]].leaf()) continue;
+                bound[p] = np == 1 ? 1.0 : bound_luminance(t.nodes[parts[p]].error_bound(bp, t.kind, options_));
+                total += bound[p];
+                by_intensity += luminance(t.nodes[parts[p]].intensity());
             }
-            if (!(weight > 0.0)) continue;
-            add_light(g, bp, t, leaf, weight, chosen, chosen ? c.unit : nullptr, rays);
+            const bool use_intensity = !(total > 0.0) || !std::isfinite(total);
+            if (use_intensity && by_intensity > 0.0)
+                for (uint32_t p = 0; p < np; ++p)
+                    if (!t.nodes[parts[p]].leaf()) bound[p] = luminance(t.nodes[parts[p]].intensity());
+            const double sum = use_intensity ? by_intensity : total;
+            int32_t last = -1;  // the last part that may be drawn (takes what rounding leaves of u)
+            for (uint32_t p = 0; p < np; ++p)
+                if (!t.nodes[parts[p]].leaf() && bound[p] > 0.0) last = int32_t(p);
+            // Stratified over the members: member r's number lies in stratum (r + shift) mod n of
+            // [0, 1), the shift drawn per (cut, cluster, node), so each member's number is uniform
+            // (its estimate unbiased) while the n members' draws cover the parts as strata do.
+            const uint64_t key = leader ? 4ull * draw + i : 4ull * (kMaxPieces * draw + piece) + i;
+            double u = uniform01(settings_.seed, stream_[g], key);
+            if (members > 1) {
+                const double w = uniform01(settings_.seed, group_stream, kShiftDraws + 4ull * draw + i);
+                const uint32_t shift = uint32_t(w * members);
+                u = (double((rank + shift) % members) + u) / double(members);
+            }
+            bool drawn = false;
+            for (uint32_t p = 0; p < np; ++p) {
+                uint32_t leaf = parts[p];
+                double weight = 1.0;
+                if (!t.nodes[leaf].leaf()) {
+                    if (drawn || !(bound[p] > 0.0) || !(sum > 0.0)) continue;
+                    // The part of u's interval this part takes (the draw among the parts), rescaled.
+                    const double share = bound[p] / sum;
+                    if (!(u < share) && int32_t(p) != last) {
+                        u -= share;
+                        continue;
+                    }
+                    drawn = true;
+                    const double v = std::min(std::max(u / share, 0.0), std::nextafter(1.0, 0.0));
+                    leaf = sample_by_bound(bp, t, parts[p], v, options_, &weight);
+                    weight /= share;
+                }
+                if (!(weight > 0.0)) continue;
+                add_light(g, bp, t, leaf, weight, chosen, chosen ? c.unit : nullptr, rays);
+            }
         }
-    }
     }
 }
 
