@@ -46,7 +46,7 @@ def main(zip_path, scene_path, exr_path, report_path):
     scene = bpy.context.scene
     scene.render.engine = "MANYLIGHTS"
     # Every panel property, each away from its default (methods: those this build has).
-    values = dict(method="EXHAUSTIVE", threshold=5.0, error_rule="PIXEL", mdlc_error_rule="CLUSTER", max_cut=500, rows=120, columns=240,
+    values = dict(method="EXHAUSTIVE", threshold=5.0, error_rule="PIXEL", mdlc_error_rule="CLUSTER", share_cut=False, max_cut=500, rows=120, columns=240,
                   light_budget=2000, indirect=False, vpls=500, bounces=2, clamp=10.0, spp=2, seed=7)
     inherited = {p.identifier for p in bpy.types.PropertyGroup.bl_rna.properties}  # name, rna_type
     names = {p.identifier for p in scene.manyl.bl_rna.properties} - inherited

@@ -84,7 +84,7 @@ def test01_extension_zip_installs_and_renders_every_pass(extension_zip, tmp_path
     assert s["method"] == "exhaustive" and s["threshold"] == pytest.approx(v["threshold"] / 100)
     assert s["error_rule"] == v["error_rule"].lower()
     assert s["mdlc_error_rule"] == v["mdlc_error_rule"].lower()
-    for key in ("max_cut", "rows", "columns", "light_budget", "indirect", "vpls", "bounces", "clamp",
+    for key in ("share_cut", "max_cut", "rows", "columns", "light_budget", "indirect", "vpls", "bounces", "clamp",
                 "spp", "seed"):
         assert s[key] == v[key], f"panel property {key} reached the core as {s[key]!r}, set {v[key]!r}"
     assert report["passes"] == list(engine.PASSES)
@@ -140,7 +140,7 @@ def test02_panel_properties_round_trip_and_draw(scene, tmp_path):
     assert {item[0]: item[3] for item in properties.ERROR_RULE_ITEMS} == {"PIXEL": 0, "CLUSTER": 1}
     s = scene.manyl
     assert (s.threshold, s.max_cut, s.rows, s.columns) == (2.0, 1000, 300, 900)
-    values = dict(method="MRCS", threshold=3.5, error_rule="PIXEL", mdlc_error_rule="CLUSTER", max_cut=77, rows=123, columns=456, light_budget=789,
+    values = dict(method="MRCS", threshold=3.5, error_rule="PIXEL", mdlc_error_rule="CLUSTER", share_cut=False, max_cut=77, rows=123, columns=456, light_budget=789,
                   indirect=True, vpls=4321, bounces=3, clamp=12.5, spp=4, seed=99)
     for key, value in values.items():
         setattr(s, key, value)
