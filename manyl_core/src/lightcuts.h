@@ -35,7 +35,12 @@
 // estimates has the deviation bound the first stage stopped on (where the members' bounds are the
 // leader's): a node's parts at D have bounds b_j summing to its b, so (Σ b_j / 2)² ≤ 2^(D−d) ·
 // Σ (b_j / 2)², and n members divide the variance by n. At n = 4, d = 0: one ray a member per
-// cluster besides its leaves, the rays of one point at D = 2.
+// cluster besides its leaves, the rays of one point at D = 2. The draws are stratified over the
+// members (each member's number still uniform). Where a member's own bounds differ (it sees a
+// light close up that the leader saw from afar), it splits the cluster by those bounds, with no
+// rays, into at most kMaxPieces pieces, until each piece's deviation bound is within twice the
+// largest of the leader's cut: without that split rare huge draws dominated the error
+// (tests/core/test_shared_cut.py's scene: relative RMSE 4–12 % against 1.7–1.9 %).
 #pragma once
 
 #include <string>
