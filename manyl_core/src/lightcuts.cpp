@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -14,7 +15,7 @@ ErrorRule parse_error_rule(const std::string &name) {
 }
 
 Lightcuts::Lightcuts(const LightForest &forest, const GatherPoints &gather, const Materials &materials,
-                     const ShadingOptions &options, LightcutsSettings settings)
+                     const ShadingOptions &options, LightcutsSettings settings, const std::vector<int64_t> &groups)
     : RefineEngine({settings.relative_threshold, settings.max_cut, settings.steps_per_round, settings.active_points,
                     settings.error_rule, settings.error_z}),
       forest_(forest), materials_(materials), options_(options), settings_(settings), result_(gather.size()) {
@@ -29,19 +30,76 @@ Lightcuts::Lightcuts(const LightForest &forest, const GatherPoints &gather, cons
                                     ", got " + std::to_string(settings.estimate_depth));
     if (settings.steps_per_round < 1) throw std::invalid_argument("Lightcuts: steps_per_round must be at least 1");
     if (settings.active_points < 1) throw std::invalid_argument("Lightcuts: active_points must be at least 1");
+    if (settings.member_depth > int32_t(settings.estimate_depth))
+        throw std::invalid_argument("Lightcuts: member_depth must be -1 (auto) or 0 … estimate_depth (" +
+                                    std::to_string(settings.estimate_depth) + "), got " +
+                                    std::to_string(settings.member_depth));
     // The pixel rule chooses its cut with the paper's one representative per cluster (its
     // estimate only scales the threshold) and spends the frontier on the evaluation; the
     // cluster rule estimates from the frontier while it chooses.
     choose_depth_ = settings.error_rule == ErrorRule::kPixel ? 0u : settings.estimate_depth;
     const size_t m = gather.size();
-    set_cuts(m);
-    for (size_t g = 0; g < m; ++g) cuts_[g].bp = make_bound_point(make_shading_point(gather, materials, g));
+    if (!groups.empty() && groups.size() != m)
+        throw std::invalid_argument("Lightcuts: groups has " + std::to_string(groups.size()) + " entries for " +
+                                    std::to_string(m) + " gather points");
+    if (!groups.empty() && settings.error_rule != ErrorRule::kPixel)
+        throw std::invalid_argument("Lightcuts: groups (a shared cut) needs error_rule 'pixel'");
+    // The cuts: one per group, its members in gather order (the first is the leader), ordered by
+    // leader; without groups, one per gather point. A member's draws are keyed by (its group's
+    // key, its rank), which a tile, a region and the tile size do not change.
+    stream_.resize(m);
+    if (groups.empty()) {
+        group_begin_.resize(m + 1);
+        members_.resize(m);
+        for (size_t g = 0; g <= m; ++g) group_begin_[g] = uint32_t(g);
+        for (size_t g = 0; g < m; ++g) members_[g] = uint32_t(g), stream_[g] = g;
+    } else {
+        std::vector<uint32_t> order(m);
+        for (size_t g = 0; g < m; ++g) order[g] = uint32_t(g);
+        std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return groups[a] < groups[b]; });
+        std::vector<std::pair<uint32_t, uint32_t>> runs;  // (leader, position in order)
+        for (size_t i = 0; i < m; ++i)
+            if (i == 0 || groups[order[i]] != groups[order[i - 1]]) runs.push_back({order[i], uint32_t(i)});
+        std::sort(runs.begin(), runs.end());
+        group_begin_.reserve(runs.size() + 1);
+        members_.reserve(m);
+        for (const auto &run : runs) {
+            group_begin_.push_back(uint32_t(members_.size()));
+            const int64_t key = groups[run.first];
+            for (size_t i = run.second; i < m && groups[order[i]] == key; ++i) {
+                stream_[order[i]] = splitmix64_mix(uint64_t(key)) + (i - run.second);
+                members_.push_back(order[i]);
+            }
+        }
+        group_begin_.push_back(uint32_t(m));
+        member_bp_.resize(m);
+        for (size_t g = 0; g < m; ++g) member_bp_[g] = make_bound_point(make_shading_point(gather, materials, g));
+    }
+    set_cuts(group_begin_.size() - 1);
+    for (size_t k = 0; k + 1 < group_begin_.size(); ++k) {
+        const uint32_t leader = members_[group_begin_[k]];
+        cuts_[k].bp = member_bp_.empty() ? make_bound_point(make_shading_point(gather, materials, leader))
+                                         : member_bp_[leader];
+    }
     // The most rays one advance() queues before a refinement step: the frontier of every root
     // (and at least one cluster's evaluation, pixel rule).
-    set_min_capacity(std::max(size_t(kLightKinds) << settings.estimate_depth, size_t(kMaxFrontier)), "Lightcuts");
+    // (and a shared cut's member, at most kMaxPieces pieces of a cluster).
+    set_min_capacity(std::max({size_t(kLightKinds) << settings.estimate_depth, size_t(kMaxFrontier),
+                               groups.empty() ? size_t(0) : size_t(kMaxPieces * kMaxFrontier)}),
+                     "Lightcuts");
     cut_size_.assign(m, 0);
     cut_estimate_.assign(m, 0.f);
     cut_deviation_.assign(m, 0.f);
+}
+
+// The shared cut's stratum shifts are drawn from the leader's stream, past its own draws.
+constexpr uint64_t kShiftDraws = 1ull << 40;
+
+uint32_t Lightcuts::member_depth(uint32_t members) const {
+    if (settings_.member_depth >= 0) return std::min(uint32_t(settings_.member_depth), settings_.estimate_depth);
+    uint32_t halvings = 0;  // ⌊log2 members⌋, at most estimate_depth
+    while (halvings < settings_.estimate_depth && (members >> (halvings + 1)) > 0) ++halvings;
+    return settings_.estimate_depth - halvings;
 }
 
 const Frontier &Lightcuts::frontier(const LightTree &t, uint32_t node, Frontier *scratch) const {
@@ -154,9 +212,10 @@ void Lightcuts::split(Point &pt, uint32_t g, const Cluster &top, uint32_t, RayBa
 }
 
 // The point's sums from its final cut: every frontier representative's M·G·V × its frontier
-// node's intensity, direct and indirect apart.
-void Lightcuts::finish(uint32_t g) {
-    Point &pt = cuts_[g];
+// node's intensity, direct and indirect apart (the leader's, for a shared cut).
+void Lightcuts::finish(uint32_t k) {
+    Point &pt = cuts_[k];
+    const uint32_t g = members_[group_begin_[k]];
     for (size_t slot = 0; slot < pt.clusters.size(); ++slot) {
         if (slot == pt.free_slot) continue;
         const Cluster &c = pt.clusters[slot];
@@ -178,9 +237,12 @@ void Lightcuts::finish(uint32_t g) {
             }
         }
     }
-    cut_size_[g] = uint32_t(pt.heap.size());
-    cut_estimate_[g] = float(pt.estimate);
-    if (settings_.error_rule == ErrorRule::kPixel) cut_deviation_[g] = float(std::sqrt(cut_variance(pt)));
+    const float deviation = settings_.error_rule == ErrorRule::kPixel ? float(std::sqrt(cut_variance(pt))) : 0.f;
+    for (uint32_t i = group_begin_[k]; i < group_begin_[k + 1]; ++i) {
+        cut_size_[members_[i]] = uint32_t(pt.heap.size());
+        cut_estimate_[members_[i]] = float(pt.estimate);
+        cut_deviation_[members_[i]] = deviation;
+    }
     std::vector<HeapEntry>().swap(pt.heap);
     std::vector<Cluster>().swap(pt.clusters);
     pt.done = true;
@@ -192,53 +254,165 @@ void Lightcuts::finish(uint32_t g) {
 // by the tree's representative whose value chose the cut. Given the cut, the estimate is
 // unbiased, so stopping early where the first stage happened to read high cannot bias it
 // (Kirk & Arvo 1991). Clusters with σ = 0 reach the point with nothing but their leaves.
-// The light is drawn by sample_by_bound (refine.h).
-void Lightcuts::evaluate(uint32_t g, RayBatch &rays, size_t capacity) {
-    Point &pt = cuts_[g];
-    for (; pt.fresh_next < pt.heap.size(); ++pt.fresh_next) {
-        if (rays.n + kMaxFrontier > capacity) return;  // the rest next round
-        const Cluster &c = pt.clusters[pt.heap[pt.fresh_next].slot];
-        if (!c.reaches) continue;  // a leaf (finish() adds it) or no light that reaches the point
-        const LightTree &t = forest_.trees[c.tree];
-        Frontier scratch, scratch_e;
-        const Frontier &chosen = frontier(t, c.node, &scratch);  // the first stage's lights, values c.unit
-        const Frontier &f = frontier_at(t, c.node, settings_.estimate_depth, &scratch_e);
-        uint32_t nodes[kMaxFrontier];
-        frontier_nodes(t, c.node, settings_.estimate_depth, nodes);
-        for (uint32_t j = 0; j < f.count; ++j) {
-            // A leaf is its own light. Otherwise one light drawn by the bounds at this point
-            // (sample_by_bound) stands for its node, weighted by 1 / its probability: unbiased
-            // per channel and per pass, and within the node's bound.
-            uint32_t leaf = nodes[j];
-            double weight = 1.0;
-            if (!((f.leaf_mask >> j) & 1u))
-                leaf = sample_by_bound(pt.bp, t, nodes[j], uniform01(settings_.seed, g, 4ull * pt.fresh_next + j),
-                                       options_, &weight);
-            if (!(weight > 0.0)) continue;
-            const LightNode &light = t.nodes[leaf];
-            const bool indirect = max_component(light.intensity_indirect) > 0.f;
-            const Vec3 intensity = light.intensity() * float(weight);
-            // A light the first stage evaluated: its value (visibility known) is reused.
-            const int32_t k = chosen.find(leaf);
-            if (k >= 0) {
-                const Vec3 value = c.unit[k] * intensity;
-                result_.add(g, value, indirect);
-                LightSample s;
-                if (options_.clamp > 0.f && max_component(value) > 0.f &&
-                    evaluate_light(t.lights[leaf], pt.bp.sp, options_, &s) && s.unclamped_scale > 1.f) {
-                    result_.clamped++;
-                    result_.clamped_energy_removed += luminance(value) * (s.unclamped_scale - 1.0);
-                }
+// The light is drawn by sample_by_bound (refine.h). A shared cut is evaluated member by member
+// (the header), the leader first.
+void Lightcuts::evaluate(uint32_t k, RayBatch &rays, size_t capacity) {
+    Point &pt = cuts_[k];
+    const uint32_t first = group_begin_[k], members = group_begin_[k + 1] - first;
+    const uint32_t depth = member_depth(members);
+    const uint64_t size = pt.heap.size();
+    // A member splits a cluster whose deviation bound at its point exceeds this (the header):
+    // twice the leader's largest, or the pixel's allowed error shared equally by the clusters.
+    const double limit = size == 0 ? 0.0 : std::max(2.0 * double(pt.heap.front().bound),
+        double(settings_.relative_threshold) * std::max(pt.estimate, 0.0) /
+            (double(settings_.error_z) * std::sqrt(double(size))));
+    for (; pt.fresh_next < uint64_t(members) * size; ++pt.fresh_next) {
+        const uint32_t rank = uint32_t(pt.fresh_next / size), h = uint32_t(pt.fresh_next % size);
+        if (rays.n + (rank == 0 ? kMaxFrontier : kMaxPieces * kMaxFrontier) > capacity) return;  // the rest next round
+        const Cluster &c = pt.clusters[pt.heap[h].slot];
+        const uint32_t g = members_[first + rank];
+        if (rank == 0 && !c.reaches) continue;  // a leaf (finish() adds it) or no light that reaches the point
+        evaluate_at(g, rank == 0 ? pt.bp : member_bp_[g], c, depth, h, rank, members, stream_[members_[first]],
+                    limit, rays);
+    }
+    finish(k);
+}
+
+// A member's deviation bound of `node` at its point, as the first stage's (the frontier at
+// estimate_depth, σ_j ≤ b_j / 2 for the nodes that are not leaves); 0: no light reaches it.
+double Lightcuts::member_sigma(const BoundPoint &bp, const LightTree &t, uint32_t node) const {
+    const LightNode &nd = t.nodes[node];
+    if (nd.leaf()) return 0.0;
+    const Vec3 unit = nd.unit_bound(bp, t.kind, options_);
+    if (!(max_component(scale_bound(unit, nd.intensity())) > 0.f)) return 0.0;
+    Frontier scratch;
+    const Frontier &f = frontier_at(t, node, settings_.estimate_depth, &scratch);
+    double variance = 0.0;
+    for (uint32_t j = 0; j < f.count; ++j)
+        if (!((f.leaf_mask >> j) & 1u)) {
+            const double b = bound_luminance(scale_bound(unit, f.intensity(j)));
+            variance += 0.25 * b * b;
+        }
+    return variance > 0.0 ? std::sqrt(variance) : std::numeric_limits<double>::min();
+}
+
+void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, const Cluster &c, uint32_t depth, uint64_t draw,
+                            uint32_t rank, uint32_t members, uint64_t group_stream, double limit, RayBatch &rays) {
+    const bool leader = rank == 0;
+    const LightTree &t = forest_.trees[c.tree];
+    // The nodes estimated: the cluster itself at the leader. At another member, the cluster split
+    // by its bounds at that point (no rays, so the split is the same whatever is drawn) until
+    // each piece's deviation bound is within `limit`, or is a leaf, or kMaxPieces are made: where
+    // the member sees the cluster close up (a light the leader saw from afar), its draws stay
+    // within the bounds the leader's cut met. Pieces no light of which reaches it are dropped.
+    uint32_t pieces[kMaxPieces], count_pieces = 0;
+    if (leader) {
+        pieces[count_pieces++] = c.node;
+    } else {
+        uint32_t stack[kMaxPieces];
+        uint32_t top = 0;
+        stack[top++] = c.node;
+        while (top > 0) {
+            const uint32_t node = stack[--top];
+            const LightNode &nd = t.nodes[node];
+            const double sigma = nd.leaf() ? 0.0 : member_sigma(bp, t, node);
+            if (!nd.leaf() && sigma == 0.0) continue;  // nothing of it reaches this point
+            if (nd.leaf() || sigma <= limit || count_pieces + top + 2 > kMaxPieces) {
+                pieces[count_pieces++] = node;
                 continue;
             }
-            LightSample s;
-            if (!evaluate_light(t.lights[leaf], pt.bp.sp, options_, &s)) continue;
-            const Vec3 value = s.value * intensity;
-            const float removed = s.unclamped_scale > 1.f ? float(luminance(value) * (s.unclamped_scale - 1.0)) : 0.f;
-            queue_fresh(g, s, {value, indirect, removed}, rays);
+            stack[top++] = uint32_t(nd.child[1]);
+            stack[top++] = uint32_t(nd.child[0]);
         }
     }
-    finish(g);
+    Frontier scratch;
+    // The first stage's lights at the leader, their values c.unit.
+    const Frontier *chosen = leader ? &frontier(t, c.node, &scratch) : nullptr;
+    const uint32_t below = settings_.estimate_depth - depth;
+    for (uint32_t piece = 0; piece < count_pieces; ++piece) {
+        uint32_t nodes[kMaxFrontier];
+        const uint32_t count = frontier_nodes(t, pieces[piece], depth, nodes);
+        for (uint32_t i = 0; i < count; ++i) {
+            uint32_t parts[kMaxFrontier];
+            const uint32_t np = frontier_nodes(t, nodes[i], below, parts);
+            // The parts that are leaves are their own lights; one of the others, drawn ∝ its bound
+            // at this point (by intensity where no bound says), stands for them all.
+            double bound[kMaxFrontier], total = 0.0, by_intensity = 0.0;
+            for (uint32_t p = 0; p < np; ++p) {
+                bound[p] = 0.0;
+                if (t.nodes[parts[p]].leaf()) continue;
+                bound[p] = np == 1 ? 1.0 : bound_luminance(t.nodes[parts[p]].error_bound(bp, t.kind, options_));
+                total += bound[p];
+                by_intensity += luminance(t.nodes[parts[p]].intensity());
+            }
+            const bool use_intensity = !(total > 0.0) || !std::isfinite(total);
+            if (use_intensity && by_intensity > 0.0)
+                for (uint32_t p = 0; p < np; ++p)
+                    if (!t.nodes[parts[p]].leaf()) bound[p] = luminance(t.nodes[parts[p]].intensity());
+            const double sum = use_intensity ? by_intensity : total;
+            int32_t last = -1;  // the last part that may be drawn (takes what rounding leaves of u)
+            for (uint32_t p = 0; p < np; ++p)
+                if (!t.nodes[parts[p]].leaf() && bound[p] > 0.0) last = int32_t(p);
+            // Stratified over the members: member r's number lies in stratum (r + shift) mod n of
+            // [0, 1), the shift drawn per (cut, cluster, node), so each member's number is uniform
+            // (its estimate unbiased) while the n members' draws cover the parts as strata do.
+            const uint64_t key = leader ? 4ull * draw + i : 4ull * (kMaxPieces * draw + piece) + i;
+            double u = uniform01(settings_.seed, stream_[g], key);
+            if (members > 1) {
+                const double w = uniform01(settings_.seed, group_stream, kShiftDraws + 4ull * draw + i);
+                const uint32_t shift = uint32_t(w * members);
+                u = (double((rank + shift) % members) + u) / double(members);
+            }
+            bool drawn = false;
+            for (uint32_t p = 0; p < np; ++p) {
+                uint32_t leaf = parts[p];
+                double weight = 1.0;
+                if (!t.nodes[leaf].leaf()) {
+                    if (drawn || !(bound[p] > 0.0) || !(sum > 0.0)) continue;
+                    // The part of u's interval this part takes (the draw among the parts), rescaled.
+                    const double share = bound[p] / sum;
+                    if (!(u < share) && int32_t(p) != last) {
+                        u -= share;
+                        continue;
+                    }
+                    drawn = true;
+                    const double v = std::min(std::max(u / share, 0.0), std::nextafter(1.0, 0.0));
+                    leaf = sample_by_bound(bp, t, parts[p], v, options_, &weight);
+                    weight /= share;
+                }
+                if (!(weight > 0.0)) continue;
+                add_light(g, bp, t, leaf, weight, chosen, chosen ? c.unit : nullptr, rays);
+            }
+        }
+    }
+}
+
+void Lightcuts::add_light(uint32_t g, const BoundPoint &bp, const LightTree &t, uint32_t leaf, double weight,
+                          const Frontier *chosen, const Vec3 *known, RayBatch &rays) {
+    // A leaf is its own light. Otherwise one light drawn by the bounds at this point
+    // (sample_by_bound) stands for its node, weighted by 1 / its probability: unbiased
+    // per channel and per pass, and within the node's bound.
+    const LightNode &light = t.nodes[leaf];
+    const bool indirect = max_component(light.intensity_indirect) > 0.f;
+    const Vec3 intensity = light.intensity() * float(weight);
+    // A light the first stage evaluated: its value (visibility known) is reused.
+    const int32_t k = chosen ? chosen->find(leaf) : -1;
+    if (k >= 0) {
+        const Vec3 value = known[k] * intensity;
+        result_.add(g, value, indirect);
+        LightSample s;
+        if (options_.clamp > 0.f && max_component(value) > 0.f && evaluate_light(t.lights[leaf], bp.sp, options_, &s) &&
+            s.unclamped_scale > 1.f) {
+            result_.clamped++;
+            result_.clamped_energy_removed += luminance(value) * (s.unclamped_scale - 1.0);
+        }
+        return;
+    }
+    LightSample s;
+    if (!evaluate_light(t.lights[leaf], bp.sp, options_, &s)) return;
+    const Vec3 value = s.value * intensity;
+    const float removed = s.unclamped_scale > 1.f ? float(luminance(value) * (s.unclamped_scale - 1.0)) : 0.f;
+    queue_fresh(g, s, {value, indirect, removed}, rays);
 }
 
 // Refinement is bound by memory latency: a point's heap, its worst cluster, that cluster's
