@@ -28,8 +28,11 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import hashlib
+import json
 import math
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -51,8 +54,15 @@ from stats import fraction_above, mean_relative_error, relative_rmse  # noqa: E4
 
 CSV_COLUMNS = ("scene", "method", "setting", "threads", "time_s", "shadow_rays", "rel_rmse",
                "mean_rel_err", "frac_over_2pct", "flip", "reference")
-#: Light evaluations (lights × gather points) above which an exhaustive reference is skipped.
-MAX_EXHAUSTIVE_WORK = 3e9
+#: Light evaluations (lights × gather points) above which an exhaustive reference is rendered
+#: on a seeded subset of SUBSET_BLOCK² pixel blocks only (as many as this work allows).
+MAX_EXHAUSTIVE_WORK = 5e8   # ~30 s here
+SUBSET_BLOCK = 8
+#: At least this many pixels in a subset; a light set too large for them gets no exhaustive reference.
+MIN_SUBSET_PIXELS = 256
+#: References cached across runs (Cycles: scene file, resolution, samples, bounces, Blender
+#: version; exhaustive: also the settings and the renderer's sources).
+CACHE = ROOT / "build" / "bench" / "cache"
 DEFAULT_SCENES = ("cornell_box", "many_lights", "hdri_scene", "emissive_scene", "glossy_scene")
 
 
@@ -110,7 +120,11 @@ def open_scene(name: str, size: int):
 
 
 def render_ours(scene, settings) -> tuple[np.ndarray, dict, float]:
-    """(Combined RGB, stats, seconds for export + render) through the add-on's exporter."""
+    """(Combined RGB, stats, seconds for export + render) through the add-on's exporter. Every
+    run starts cold: without reuse.forget() a run would take the previous run's lights and light
+    tree (manyl_core/python/manyl_core/reuse.py keeps the last scene's), so that all but the first of
+    the thresholds, mdlc and MRCS runs were timed without light generation and tree building."""
+    manyl_core.reuse.forget()
     t0 = time.perf_counter()
     core_scene = export.export_scene(bpy.context.evaluated_depsgraph_get())
     out = manyl_core.render(core_scene, settings)
@@ -161,8 +175,8 @@ def scene_runs(base: manyl_core.RenderSettings, sweep: Sweep) -> list[Run]:
     return runs
 
 
-def measure(run: Run, reference: np.ndarray, name: str) -> dict:
-    image = run.image
+def measure(run: Run, reference: np.ndarray, name: str, blocks: list | None = None) -> dict:
+    image = run.image if blocks is None else mosaic(run.image, blocks)
     return {"method": run.method, "setting": run.setting, "threads": run.threads,
             "time_s": statistics.median(run.times),
             "shadow_rays": int(run.stats.get("shadow_rays", 0)),
@@ -176,9 +190,13 @@ def bench_scene(name: str, sweep: Sweep, resolution: int) -> list[dict]:
     base = engine.render_settings(scene.manyl, 0)
     bounces = scene.manyl.bounces if scene.manyl.indirect else 0
     t0 = time.perf_counter()
-    cycles_ref = cr.render_cycles(scene, sweep.reference_samples, max_bounces=bounces)
+    key = digest(name, resolution, sweep.reference_samples, bounces, bpy.app.version_string,
+                 files=[ROOT / "blend_scenes" / f"{name}.blend", ROOT / "tests" / "cycles_reference.py"])
+    cycles_ref, cached = cached_image(f"cycles-{name}-{resolution}-{sweep.reference_samples}-{key}", lambda: (
+        cr.render_cycles(scene, sweep.reference_samples, max_bounces=bounces)))
     print(f"{name}: {resolution}² — Cycles reference {sweep.reference_samples} samples, {bounces} bounces, "
-          f"{time.perf_counter() - t0:.1f} s", flush=True)
+          f"{time.perf_counter() - t0:.1f} s" + (" (cached)" if cached else ""), flush=True)
+    scene = open_scene(name, resolution)
     runs = scene_runs(base, sweep)
     for _ in range(sweep.repeats):   # interleaved: every configuration once per round
         for run in runs:
@@ -191,23 +209,21 @@ def bench_scene(name: str, sweep: Sweep, resolution: int) -> list[dict]:
                 run.shade_times.append(run.stats["times_s"]["shade"])
             run.times.append(seconds)
             run.image = image
-    # The exhaustive reference of each light set and sample count that a run used.
+    # The exhaustive reference of each light set and sample count that a run used: the whole
+    # image, or a seeded subset of pixel blocks where the whole image is too slow.
     exhaustive = {}
     for run in runs:
         if run.settings is None:
             continue
         key = (run.settings.light_budget, run.settings.spp)
-        if key not in exhaustive:
-            done = next((r for r in runs if r.method == "exhaustive" and
-                         (r.settings.light_budget, r.settings.spp) == key), None)
-            work = run.stats.get("lights", 0) * run.stats.get("gather_points", 0)
-            if done is None and work > MAX_EXHAUSTIVE_WORK:
-                print(f"{name}: no exhaustive reference for {run.setting} ({run.stats.get('lights', 0):,} lights × "
-                      f"{run.stats.get('gather_points', 0):,} gather points is too slow here); Cycles only", flush=True)
-                exhaustive[key] = None
-            else:
-                exhaustive[key] = done.image if done else render_ours(
-                    scene, dataclasses.replace(run.settings, method="exhaustive", threads=0))[0]
+        if key in exhaustive:
+            continue
+        done = next((r for r in runs if r.method == "exhaustive" and
+                     (r.settings.light_budget, r.settings.spp) == key), None)
+        if done is not None:
+            exhaustive[key] = Reference(done.image)
+            continue
+        exhaustive[key] = exhaustive_reference(name, scene, resolution, run)
     threads = [r for r in runs if r.setting.startswith("threads=")]
     if len(threads) >= 2:
         shade = [(r.threads, statistics.median(r.shade_times), r.stats["times_s"].get("shade_rays", 0.0))
@@ -221,8 +237,91 @@ def bench_scene(name: str, sweep: Sweep, resolution: int) -> list[dict]:
         rows.append({"scene": name, **measure(run, cycles_ref, "cycles"), **extra})
         ref = exhaustive.get((run.settings.light_budget, run.settings.spp)) if run.settings else None
         if ref is not None and run.method != "exhaustive":
-            rows.append({"scene": name, **measure(run, ref, "exhaustive"), **extra})
+            rows.append({"scene": name, **measure(run, ref.image, ref.name, ref.blocks), **extra})
     return rows
+
+
+@dataclasses.dataclass
+class Reference:
+    """An exhaustive reference: the whole image, or (blocks) the mosaic of a pixel subset."""
+    image: np.ndarray
+    blocks: list | None = None   # [(x0, y0, x1, y1)] of the subset, in the mosaic's order
+
+    @property
+    def name(self) -> str:
+        return "exhaustive" if self.blocks is None else "exhaustive-subset"
+
+
+def mosaic(image: np.ndarray, blocks: list) -> np.ndarray:
+    """The blocks (x0, y0, x1, y1) of `image` (row 0 at the bottom) side by side."""
+    return np.concatenate([image[y0:y1, x0:x1] for x0, y0, x1, y1 in blocks], axis=1)
+
+
+def subset_blocks(resolution: int, count: int, seed: int) -> list:
+    """`count` distinct SUBSET_BLOCK² blocks of the resolution² image, seeded, in reading order."""
+    n = resolution // SUBSET_BLOCK
+    pick = np.sort(np.random.default_rng(seed).choice(n * n, size=min(count, n * n), replace=False))
+    return [(int(i % n) * SUBSET_BLOCK, int(i // n) * SUBSET_BLOCK,
+             int(i % n + 1) * SUBSET_BLOCK, int(i // n + 1) * SUBSET_BLOCK) for i in pick]
+
+
+def exhaustive_reference(name: str, scene, resolution: int, run: Run) -> Reference | None:
+    """Exhaustive on the light set and samples of `run` (cached on disk): the whole image when
+    lights × gather points ≤ MAX_EXHAUSTIVE_WORK, else the seeded pixel blocks that work allows."""
+    settings = dataclasses.replace(run.settings, method="exhaustive", threads=0)
+    lights, gathers = run.stats.get("lights", 0), run.stats.get("gather_points", 0)
+    per_pixel = lights * gathers / max(resolution * resolution, 1)
+    blocks = None
+    if lights * gathers > MAX_EXHAUSTIVE_WORK:
+        count = int(MAX_EXHAUSTIVE_WORK / max(per_pixel, 1e-9)) // SUBSET_BLOCK ** 2
+        if count * SUBSET_BLOCK ** 2 < MIN_SUBSET_PIXELS:
+            print(f"{name}: no exhaustive reference for {run.setting} ({lights:,} lights × {gathers:,} gather "
+                  f"points; even {MIN_SUBSET_PIXELS} pixels are too slow here); Cycles only", flush=True)
+            return None
+        blocks = subset_blocks(resolution, count, settings.seed)
+    key = digest(name, resolution, repr(settings), blocks, files=[ROOT / "blend_scenes" / f"{name}.blend",
+                 *sorted(p for p in (ROOT / "manyl_core" / "src").rglob("*") if p.is_file()),
+                 *sorted((ROOT / "manyl_core" / "python" / "manyl_core").glob("*.py")),
+                 *sorted((ROOT / "addon").glob("*.py"))])
+    t0 = time.perf_counter()
+
+    def render():
+        if blocks is None:
+            return render_ours(scene, settings)[0]
+        core_scene = export.export_scene(bpy.context.evaluated_depsgraph_get())
+        return np.concatenate([np.asarray(manyl_core.render(core_scene, settings, region=b).passes["Combined"],
+                                          np.float64)[..., :3] for b in blocks], axis=1)
+    image, cached = cached_image(f"exhaustive-{name}-{resolution}-{key}", render)
+    if blocks is not None:
+        print(f"{name}: exhaustive reference for {run.setting} on a seeded subset of {len(blocks)} "
+              f"{SUBSET_BLOCK}×{SUBSET_BLOCK} blocks ({len(blocks) * SUBSET_BLOCK ** 2:,} of {resolution ** 2:,} "
+              f"pixels; {lights:,} lights × {gathers:,} gather points is too slow for the whole image), "
+              f"{time.perf_counter() - t0:.1f} s" + (" (cached)" if cached else ""), flush=True)
+    return Reference(image, blocks)
+
+
+def digest(*parts, files=()) -> str:
+    """A short hash of `parts` and the contents of `files`: the key of a cached reference."""
+    h = hashlib.sha1(repr(parts).encode())
+    for f in files:
+        h.update(str(f.relative_to(ROOT)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def cached_image(stem: str, render) -> tuple[np.ndarray, bool]:
+    """(image, True) from CACHE/stem.npy, else (render(), False) saved there (unless --no-cache)."""
+    path = CACHE / f"{stem}.npy"
+    if USE_CACHE and path.exists():
+        return np.load(path), True
+    image = np.asarray(render(), np.float64)
+    if USE_CACHE:
+        CACHE.mkdir(parents=True, exist_ok=True)
+        np.save(path, image)
+    return image, False
+
+
+USE_CACHE = True
 
 
 def write_csv(rows: list[dict], path: Path) -> None:
@@ -356,7 +455,15 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "build" / "bench" / "suite"), help="folder for results.csv and plots")
     ap.add_argument("--resolution", type=int, help="width = height in pixels (default 128; --quick 48)")
     ap.add_argument("--repeats", type=int, help="interleaved rounds; times are medians (default 3; --quick 1)")
-    args = ap.parse_args(argv)
+    ap.add_argument("--no-cache", action="store_true", help=f"render the references again (cache: {CACHE})")
+    ap.add_argument("--merge", nargs="+", metavar="DIR", help="only merge the rows.json of these runs into --out")
+    args, passed = ap.parse_args(argv), list(sys.argv[1:] if argv is None else argv)
+    global USE_CACHE
+    USE_CACHE = not args.no_cache
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.merge:
+        return report([row for d in args.merge for row in json.loads((Path(d) / "rows.json").read_text())], out)
     sweep = QUICK if args.quick else FULL
     if args.repeats:
         sweep = dataclasses.replace(sweep, repeats=args.repeats)
@@ -365,17 +472,45 @@ def main(argv=None) -> int:
     missing = [n for n in names if not (ROOT / "blend_scenes" / f"{n}.blend").exists()]
     if missing:
         sys.exit(f"bench suite: no blend_scenes/{missing[0]}.blend")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    rows = []
-    for name in names:
-        rows += bench_scene(name, sweep, resolution)
-        write_csv(rows, out / "results.csv")   # after every scene: a long run keeps what it has
+    if len(names) > 1:
+        # One process per scene, one after another (a fresh bpy and memory for each; a long run
+        # keeps every scene it finished), each writing DIR/<scene>/; then the merged report.
+        keep = strip_options(passed, ("--scenes", "--out", "--merge"))
+        for name in names:
+            print(f"=== {name} ({time.perf_counter() - t0:.0f} s)", flush=True)
+            done = subprocess.run([sys.executable, __file__, *keep, "--scenes", name, "--out", str(out / name)])
+            if done.returncode != 0:
+                print(f"bench suite: {name} failed (exit {done.returncode}); the others are reported", flush=True)
+        dirs = [out / n for n in names if (out / n / "rows.json").exists()]
+        return report([row for d in dirs for row in json.loads((d / "rows.json").read_text())], out, t0)
+    rows = bench_scene(names[0], sweep, resolution)
+    (out / "rows.json").write_text(json.dumps(rows, default=float))
+    return report(rows, out, t0)
+
+
+def strip_options(argv: list[str], names: tuple) -> list[str]:
+    """argv without the options `names` and their values."""
+    kept, skip = [], False
+    for a in argv:
+        if a.startswith("--"):
+            skip = a.split("=")[0] in names
+            if skip and "=" in a:
+                skip = False
+                continue
+        if not skip:
+            kept.append(a)
+    return kept
+
+
+def report(rows: list[dict], out: Path, t0: float | None = None) -> int:
+    """results.csv, the table, the equal-time summary and the plots of `rows` in `out`."""
+    write_csv(rows, out / "results.csv")
     print_table(rows)
     equal_time_summary(rows)
     plots = plot(rows, out)
-    print(f"wrote {out / 'results.csv'} and {len(plots)} plots in {out} ({time.perf_counter() - t0:.0f} s)")
+    took = f" ({time.perf_counter() - t0:.0f} s)" if t0 is not None else ""
+    print(f"wrote {out / 'results.csv'} and {len(plots)} plots in {out}{took}")
     return 0
 
 
