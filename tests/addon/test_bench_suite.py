@@ -16,7 +16,7 @@ from bench_suite import CSV_COLUMNS  # noqa: E402
 def test01_quick_suite_writes_every_column_finite(tmp_path):
     out = tmp_path / "suite"
     run = subprocess.run([sys.executable, str(ROOT / "tests" / "bench" / "bench_suite.py"), "--quick",
-                          "--scenes", "light_types", "--resolution", "24", "--out", str(out)],
+                          "--scenes", "light_types", "--resolution", "24", "--no-cache", "--out", str(out)],
                          cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-2000:]
     with open(out / "results.csv") as f:

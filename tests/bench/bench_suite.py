@@ -233,7 +233,10 @@ def bench_scene(name: str, sweep: Sweep, resolution: int) -> list[dict]:
               f"{shade[0][1] / max(shade[-1][1], 1e-9):.2f}× faster", flush=True)
     rows = []
     for run in runs:
-        extra = {k: run.stats[k] for k in ("average_cut_size", "lights") if k in run.stats}
+        extra = {"lights": run.stats["lights"]} if "lights" in run.stats else {}
+        cut = run.stats.get(run.method, {})   # the method's own stats: lightcuts' and mdlc's cut size
+        if isinstance(cut, dict) and "average_cut_size" in cut:
+            extra["average_cut_size"] = cut["average_cut_size"]
         rows.append({"scene": name, **measure(run, cycles_ref, "cycles"), **extra})
         ref = exhaustive.get((run.settings.light_budget, run.settings.spp)) if run.settings else None
         if ref is not None and run.method != "exhaustive":
@@ -406,46 +409,93 @@ def print_table(rows: list[dict]) -> None:
               f"{100 * r['frac_over_2pct']:>5.1f}% {r['flip']:>6.3f}  {r['reference']}")
 
 
-def equal_time_summary(rows: list[dict]) -> None:
-    """At Cycles' time for each sample count, the error each method reaches (interpolated in
-    log-log along its sweep), and the time each method needs for Cycles' error."""
+METHODS = ("lightcuts", "mdlc", "mrcs", "exhaustive")
+
+
+def frontier(rows: list[dict], scene: str, method: str) -> list[tuple]:
+    """(time_s, rel_rmse vs Cycles, setting) of every run of `method` on `scene` at the full
+    thread count (every setting a user can choose: thresholds, rules, samples, rows, budgets)."""
+    mine = [r for r in rows if r["scene"] == scene and r["method"] == method and r["reference"] == "cycles"]
+    most = max((r["threads"] for r in mine), default=0)
+    return sorted((r["time_s"], r["rel_rmse"], r["setting"]) for r in mine
+                  if r["threads"] == most and r["setting"] != "threads=1")
+
+
+def error_at(points: list[tuple], t: float):
+    """The best error among runs that took ≤ t (None: every run is slower)."""
+    done = [p for p in points if p[0] <= t]
+    return min(done, key=lambda p: p[1]) if done else None
+
+
+def time_for(points: list[tuple], e: float):
+    """The fastest run whose error is ≤ e (None: no run reaches it)."""
+    good = [p for p in points if p[1] <= e]
+    return min(good) if good else None
+
+
+def equal_time_summary(rows: list[dict]) -> list[str]:
+    """Per scene and Cycles sample count (with and without its denoiser), said plainly: at
+    Cycles' time, the error each method reaches (its best run that took no longer), and the
+    time each method needs for Cycles' error (its fastest run that is as accurate). Runs, not
+    interpolation: every number is a measured run, named by its setting."""
+    lines = []
     for scene in sorted({r["scene"] for r in rows}):
-        mine = [r for r in rows if r["scene"] == scene and r["reference"] == "cycles"]
-        cycles = sorted((r["time_s"], r["rel_rmse"], r["setting"]) for r in mine
-                        if r["method"] == "cycles" and "denoised" not in r["setting"])
-        for method in ("lightcuts", "mdlc", "mrcs"):
-            pts = sorted((r["time_s"], r["rel_rmse"]) for r in mine if r["method"] == method
-                         and not r["setting"].startswith(("budget", "threads")))
-            if len(pts) < 1:
+        cycles = sorted(((r["time_s"], r["rel_rmse"], r["setting"]) for r in rows if r["scene"] == scene
+                         and r["method"] == "cycles" and r["reference"] == "cycles"),
+                        key=lambda c: ("denoised" in c[2], int(c[2].split()[0].split("=")[1])))
+        for t, e, setting in cycles:
+            parts = []
+            for method in METHODS:
+                pts = frontier(rows, scene, method)
+                if not pts:
+                    continue
+                at, need = error_at(pts, t), time_for(pts, e)
+                first = (f"{100 * at[1]:.2f} % ({at[2]})" if at else
+                         f"none as fast (fastest {pts[0][0]:.2f} s)")
+                best = min(pts, key=lambda p: p[1])
+                ratio = (f"{t / need[0]:.2g}× faster" if need and t >= need[0] else
+                         f"{need[0] / t:.2g}× slower" if need else "")
+                second = (f"{need[0]:.2f} s ({need[2]}, {ratio})" if need else
+                          f"never (best {100 * best[1]:.2f} % at {best[0]:.2f} s)")
+                parts.append(f"{method}: at that time {first}; for that error {second}")
+            lines.append(f"equal time  {scene}: Cycles {setting} takes {t:.2f} s for {100 * e:.2f} %  |  "
+                         + "  |  ".join(parts))
+    for line in lines:
+        print(line)
+    return lines
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """Per scene: each method's most efficient run (least time × error², against Cycles), its
+    time and relative RMSE against Cycles (against exhaustive on the same lights in brackets),
+    and Cycles at 16 / 64 / 256 samples (denoised at 64)."""
+    def err(r, ref):
+        m = [x for x in rows if x["scene"] == r["scene"] and x["method"] == r["method"]
+             and x["setting"] == r["setting"] and x["reference"].startswith(ref)]
+        if not m:
+            return ""
+        tag = "" if m[0]["reference"] != "exhaustive-subset" else " subset"
+        return f"{100 * m[0]['rel_rmse']:.2g} %{tag}"
+
+    out = ["| scene | " + " | ".join(METHODS) + " | Cycles 16 / 64 / 256 (64 denoised) |",
+           "| --- |" + " --- |" * (len(METHODS) + 1)]
+    for scene in sorted({r["scene"] for r in rows}):
+        cells = []
+        for method in METHODS:
+            pts = frontier(rows, scene, method)
+            if not pts:
+                cells.append("")
                 continue
-            for t, e, setting in cycles:
-                ours = interpolate(pts, t, 0, 1)
-                need = interpolate(sorted((b, a) for a, b in pts), e, 0, 1)
-                print(f"equal time  {scene:<15} Cycles {setting:<12} {t:7.2f} s {100 * e:6.2f} %  |  {method:<9} "
-                      f"error at that time {fmt_pct(ours)}, time for Cycles' error {fmt_s(need)}")
-
-
-def interpolate(points, x, xi, yi):
-    """y at x on a log-log polyline through `points` (sorted by x); None outside its range."""
-    xs = [p[xi] for p in points]
-    ys = [p[yi] for p in points]
-    if not xs or x < min(xs) or x > max(xs):
-        return None
-    for (x0, y0), (x1, y1) in zip(zip(xs, ys), zip(xs[1:], ys[1:])):
-        if x0 <= x <= x1 and x0 > 0 and x1 > 0 and y0 > 0 and y1 > 0:
-            if x1 == x0:
-                return y0
-            f = (math.log(x) - math.log(x0)) / (math.log(x1) - math.log(x0))
-            return math.exp(math.log(y0) + f * (math.log(y1) - math.log(y0)))
-    return ys[0] if len(xs) == 1 else None
-
-
-def fmt_pct(v):
-    return "   n/a " if v is None else f"{100 * v:6.2f} %"
-
-
-def fmt_s(v):
-    return "outside the sweep" if v is None else f"{v:.2f} s"
+            t, e, setting = min(pts, key=lambda p: p[0] * p[1] ** 2)
+            r = {"scene": scene, "method": method, "setting": setting}
+            exh = err(r, "exhaustive") if method != "exhaustive" else ""
+            cells.append(f"{setting}: {t:.2f} s, {100 * e:.2g} %" + (f" ({exh})" if exh else ""))
+        cyc = {r["setting"]: r for r in rows if r["scene"] == scene and r["method"] == "cycles"}
+        c = [cyc.get(k) for k in ("samples=16", "samples=64", "samples=256", "samples=64 denoised")]
+        cells.append(" / ".join(f"{r['time_s']:.2f} s {100 * r['rel_rmse']:.2g} %" if r else "–" for r in c[:3])
+                     + (f" ({c[3]['time_s']:.2f} s {100 * c[3]['rel_rmse']:.2g} %)" if c[3] else ""))
+        out.append(f"| {scene} | " + " | ".join(cells) + " |")
+    return "\n".join(out) + "\n"
 
 
 def main(argv=None) -> int:
@@ -507,7 +557,10 @@ def report(rows: list[dict], out: Path, t0: float | None = None) -> int:
     """results.csv, the table, the equal-time summary and the plots of `rows` in `out`."""
     write_csv(rows, out / "results.csv")
     print_table(rows)
-    equal_time_summary(rows)
+    (out / "equal_time.txt").write_text("\n".join(equal_time_summary(rows)) + "\n")
+    table = markdown_table(rows)
+    (out / "table.md").write_text(table)
+    print(table)
     plots = plot(rows, out)
     took = f" ({time.perf_counter() - t0:.0f} s)" if t0 is not None else ""
     print(f"wrote {out / 'results.csv'} and {len(plots)} plots in {out}{took}")
