@@ -10,7 +10,9 @@ exists) it renders two references —
 - **exhaustive**: every light of the same light set (the methods' own error), at each sample
   count a run uses;
 - **cycles**: a converged Cycles render from the same bpy module, pixel centres, the scene's
-  diffuse bounces (the physical answer, which includes our bias: light budget, VPLs, clamp) —
+  diffuse bounces (the physical answer, which includes our bias: light budget, VPLs, clamp); for
+  runs with several samples per pixel (mdlc spp > 1), one with the scene's film filter, as their
+  samples are spread by it —
 
 then sweeps lightcuts' threshold (and error rule, where the core has a choice), mdlc's samples
 per pixel, MRCS's rows/columns, the light budget, the thread count, and Cycles' samples with and
@@ -198,6 +200,20 @@ def bench_scene(name: str, sweep: Sweep, resolution: int) -> list[dict]:
           f"{time.perf_counter() - t0:.1f} s" + (" (cached)" if cached else ""), flush=True)
     scene = open_scene(name, resolution)
     runs = scene_runs(base, sweep)
+    # Runs with several camera samples per pixel (mdlc spp > 1) spread them by the scene's Cycles
+    # film filter (Blackman-Harris 1.5 px by default; gather.py): their physical answer is a
+    # converged Cycles render with that filter, not the pixel-centre one.
+    filtered_ref = cycles_ref
+    if any(r.settings is not None and r.settings.spp > 1 for r in runs):
+        film = (scene.cycles.pixel_filter_type, float(scene.cycles.filter_width))
+        t0 = time.perf_counter()
+        fkey = digest(name, resolution, sweep.reference_samples, bounces, film, bpy.app.version_string,
+                      files=[ROOT / "blend_scenes" / f"{name}.blend", ROOT / "tests" / "cycles_reference.py"])
+        filtered_ref, cached = cached_image(f"cycles-{name}-{resolution}-{sweep.reference_samples}-{fkey}", lambda: (
+            cr.render_cycles(scene, sweep.reference_samples, max_bounces=bounces, pixel_filter=film)))
+        print(f"{name}: Cycles reference with the film's {film[0]} {film[1]:g} px filter (for spp > 1), "
+              f"{time.perf_counter() - t0:.1f} s" + (" (cached)" if cached else ""), flush=True)
+        scene = open_scene(name, resolution)
     for _ in range(sweep.repeats):   # interleaved: every configuration once per round
         for run in runs:
             if run.settings is None:
@@ -237,7 +253,8 @@ def bench_scene(name: str, sweep: Sweep, resolution: int) -> list[dict]:
         cut = run.stats.get(run.method, {})   # the method's own stats: lightcuts' and mdlc's cut size
         if isinstance(cut, dict) and "average_cut_size" in cut:
             extra["average_cut_size"] = cut["average_cut_size"]
-        rows.append({"scene": name, **measure(run, cycles_ref, "cycles"), **extra})
+        physical = filtered_ref if run.settings is not None and run.settings.spp > 1 else cycles_ref
+        rows.append({"scene": name, **measure(run, physical, "cycles"), **extra})
         ref = exhaustive.get((run.settings.light_budget, run.settings.spp)) if run.settings else None
         if ref is not None and run.method != "exhaustive":
             rows.append({"scene": name, **measure(run, ref.image, ref.name, ref.blocks), **extra})
@@ -339,6 +356,7 @@ def plot(rows: list[dict], out: Path) -> list[Path]:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     written = []
     for scene in sorted({r["scene"] for r in rows}):
@@ -352,12 +370,17 @@ def plot(rows: list[dict], out: Path) -> list[Path]:
             if r["method"] == "cycles":
                 family = "cycles (denoised)" if "denoised" in r["setting"] else "cycles"
             if "rule=" in r["setting"]:
-                family += " " + r["setting"].split("rule=")[1]
-            lines.setdefault(family, []).append((r["time_s"], max(r["rel_rmse"], 1e-6)))
+                family += f" ({r['setting'].split('rule=')[1]} rule)"
+            lines.setdefault(family, []).append((sweep_value(r["setting"]), r["time_s"], max(r["rel_rmse"], 1e-6)))
         for family, points in sorted(lines.items()):
-            points.sort()
-            ax.loglog(*zip(*points), marker="o", label=family)
-        ax.set_xlabel("time (s)")
+            points.sort()   # along the sweep (samples, threshold, rows), not by time
+            ax.loglog([p[1] for p in points], [p[2] for p in points], marker="o", label=family,
+                      linestyle="--" if family.startswith("cycles") else "-")
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+            axis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+            axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.set_xlabel("time (s), median of the interleaved rounds")
         ax.set_ylabel("relative RMSE vs converged Cycles")
         ax.set_title(f"{scene}: error against time")
         ax.grid(True, which="both", alpha=0.3)
@@ -398,6 +421,15 @@ def plot(rows: list[dict], out: Path) -> list[Path]:
         plt.close(fig)
         written.append(out / name)
     return written
+
+
+def sweep_value(setting: str) -> float:
+    """The swept number of a setting ("samples=64 denoised" → 64, "threshold=0.02 rule=pixel" →
+    0.02), so that a method's line joins its runs in sweep order."""
+    try:
+        return float(setting.split()[0].split("=")[1])
+    except (IndexError, ValueError):
+        return 0.0
 
 
 def print_table(rows: list[dict]) -> None:
