@@ -58,7 +58,7 @@ CSV_COLUMNS = ("scene", "method", "setting", "threads", "time_s", "shadow_rays",
                "mean_rel_err", "frac_over_2pct", "flip", "reference")
 #: Light evaluations (lights × gather points) above which an exhaustive reference is rendered
 #: on a seeded subset of SUBSET_BLOCK² pixel blocks only (as many as this work allows).
-MAX_EXHAUSTIVE_WORK = 5e8   # ~30 s here
+MAX_EXHAUSTIVE_WORK = 3e8   # ~20 s here (~60 s under load)
 SUBSET_BLOCK = 8
 #: At least this many pixels in a subset; a light set too large for them gets no exhaustive reference.
 MIN_SUBSET_PIXELS = 256
@@ -190,13 +190,17 @@ def measure(run: Run, reference: np.ndarray, name: str, blocks: list | None = No
 def bench_scene(name: str, sweep: Sweep, resolution: int) -> list[dict]:
     scene = open_scene(name, resolution)
     base = engine.render_settings(scene.manyl, 0)
+    # Tiles of a quarter of the image side: at the suite's small sizes a scene's 64-px tile is the
+    # whole image, one tile for one thread, so the methods ran on one core while Cycles used all
+    # (a 1080p render has hundreds of 64-px tiles). 16 tiles give every thread work.
+    base = dataclasses.replace(base, tile_size=max(8, min(base.tile_size, resolution // 4)))
     bounces = scene.manyl.bounces if scene.manyl.indirect else 0
     t0 = time.perf_counter()
     key = digest(name, resolution, sweep.reference_samples, bounces, bpy.app.version_string,
                  files=[ROOT / "blend_scenes" / f"{name}.blend", ROOT / "tests" / "cycles_reference.py"])
     cycles_ref, cached = cached_image(f"cycles-{name}-{resolution}-{sweep.reference_samples}-{key}", lambda: (
         cr.render_cycles(scene, sweep.reference_samples, max_bounces=bounces)))
-    print(f"{name}: {resolution}² — Cycles reference {sweep.reference_samples} samples, {bounces} bounces, "
+    print(f"{name}: {resolution}² in {base.tile_size}-px tiles — Cycles reference {sweep.reference_samples} samples, {bounces} bounces, "
           f"{time.perf_counter() - t0:.1f} s" + (" (cached)" if cached else ""), flush=True)
     scene = open_scene(name, resolution)
     runs = scene_runs(base, sweep)
