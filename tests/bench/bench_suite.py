@@ -395,10 +395,13 @@ def plot(rows: list[dict], out: Path) -> list[Path]:
         plt.close(fig)
         written.append(path)
     # Cut size against light count, and time against threads (lightcuts).
-    for kind, key, xlabel, ylabel, name in (
-            ("budget", "lights", "point lights", "average cut size", "cut_vs_lights.png"),
-            ("threads", "threads", "threads", "time (s)", "time_vs_threads.png")):
+    for kind, key, xlabel, ylabel, name, title in (
+            ("budget", "lights", "point lights (light budget 10k / 100k / 1M)", "average cut size", "cut_vs_lights.png",
+             "lightcuts at 2 %: cut size against light count"),
+            ("threads", "threads", "threads", "time (s), export + render", "time_vs_threads.png",
+             "lightcuts at 2 %: time against threads")):
         fig, ax = plt.subplots(figsize=(6, 4.2))
+        ax.set_title(title)
         for scene in sorted({r["scene"] for r in rows}):
             pts = []
             for r in rows:
@@ -415,6 +418,9 @@ def plot(rows: list[dict], out: Path) -> list[Path]:
                 ax.plot(*zip(*pts), marker="o", label=scene)
         if kind == "budget":
             ax.set_xscale("log")
+        else:
+            ax.set_ylim(bottom=0)
+            ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
