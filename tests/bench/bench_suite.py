@@ -455,12 +455,15 @@ METHODS = ("lightcuts", "mdlc", "mrcs", "exhaustive")
 
 
 def frontier(rows: list[dict], scene: str, method: str) -> list[tuple]:
-    """(time_s, rel_rmse vs Cycles, setting) of every run of `method` on `scene` at the full
-    thread count (every setting a user can choose: thresholds, rules, samples, rows, budgets)."""
+    """(time_s, rel_rmse vs Cycles, setting) of every distinct run of `method` on `scene`
+    (every setting a user can choose: thresholds, rules, samples, rows, budgets). Left out: the
+    threads runs and a budget that does not change the light set (the scene has fewer lights),
+    which repeat the default configuration — taking the fastest of repeats would pick noise."""
     mine = [r for r in rows if r["scene"] == scene and r["method"] == method and r["reference"] == "cycles"]
-    most = max((r["threads"] for r in mine), default=0)
+    swept = {r.get("lights") for r in mine if not r["setting"].startswith(("budget=", "threads="))}
     return sorted((r["time_s"], r["rel_rmse"], r["setting"]) for r in mine
-                  if r["threads"] == most and r["setting"] != "threads=1")
+                  if not r["setting"].startswith("threads=")
+                  and not (r["setting"].startswith("budget=") and r.get("lights") in swept))
 
 
 def error_at(points: list[tuple], t: float):
