@@ -409,7 +409,7 @@ def plot(rows: list[dict], out: Path) -> list[Path]:
                     continue
                 if kind == "budget" and "average_cut_size" in r and "lights" in r and (
                         r["setting"].startswith("budget") or r["setting"] == "threshold=0.02"
-                        or r["setting"].startswith("threshold=0.02 rule=pixel")):
+                        or r["setting"] == "threshold=0.02 rule=cluster"):   # the budgets' own rule
                     pts.append((r["lights"], r["average_cut_size"]))
                 elif kind == "threads" and r["setting"].startswith("threads"):
                     pts.append((r["threads"], r["time_s"]))
