@@ -21,9 +21,18 @@ without its denoiser. Runs are interleaved over `--repeats` rounds and timed by 
 against both references: relative RMSE, mean relative error, the fraction of pixels over 2 %
 and FLIP (the `flip-evaluator` package, HDR mode).
 
+Exhaustive references too slow for the whole image (lights × gather points over
+MAX_EXHAUSTIVE_WORK) are rendered on a seeded subset of 8×8 blocks (reference
+`exhaustive-subset`); references are cached in build/bench/cache, keyed by a hash of what they
+depend on (`--no-cache` renders them again). Every timed run starts cold (reuse.forget()), in
+tiles of a quarter of the image side so that every thread has work at these small sizes.
+Several scenes run as one process each, one after another, writing DIR/<scene>/; then the
+merged report (`--merge DIR/<scene> ...` redoes it from their rows.json).
+
 Writes DIR/results.csv (columns CSV_COLUMNS), DIR/error_vs_time_<scene>.png (log-log, one
-line per method), DIR/cut_vs_lights.png and DIR/time_vs_threads.png, and prints the table.
-`--quick` (small images, short sweeps) finishes within 15 minutes on a 2-core machine.
+line per method), DIR/cut_vs_lights.png and DIR/time_vs_threads.png, DIR/table.md and
+DIR/equal_time.txt, and prints the table. `--quick` (small images, short sweeps) finishes
+within 15 minutes on a 2-core machine.
 """
 from __future__ import annotations
 
