@@ -31,7 +31,7 @@ def parse_args(argv):
     p.add_argument("--threshold", type=float, help="lightcuts error threshold, a fraction (0.02 = 2 %%)")
     p.add_argument("--max-cut", type=int, help="lightcuts largest cut")
     p.add_argument("--error-rule", choices=("pixel", "cluster"),
-                   help="lightcuts stop test: every cluster's error (Walter 2005, the default) or the pixel's total")
+                   help="lightcuts stop test: the pixel's total error (the default) or every cluster's (Walter 2005)")
     p.add_argument("--mdlc-error-rule", choices=("pixel", "cluster"),
                    help="mdlc stop test: the pixel's total error (the default) or every pair's (Walter 2006)")
     p.add_argument("--rows", type=int, help="MRCS sampled rows")

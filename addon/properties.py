@@ -12,7 +12,7 @@ METHOD_ITEMS = [
 ]
 
 ERROR_RULE_ITEMS = [
-    ("PIXEL", "Pixel", "Refine until the pixel's total error bound (√Σσ² of its clusters) is below the "
+    ("PIXEL", "Pixel", "Refine until the pixel's estimated total error (√Σσ² of its clusters) is below the "
                        "threshold, then evaluate the cut with fresh lights: unbiased", 0),
     ("CLUSTER", "Cluster", "Walter 2005: refine until every cluster's error bound is below the threshold", 1),
 ]
@@ -24,11 +24,12 @@ class ManylightsSettings(bpy.types.PropertyGroup):
     threshold: FloatProperty(
         name="Error Threshold", default=2.0, min=0.0, max=50.0, soft_min=0.1, soft_max=10.0,
         subtype="PERCENTAGE", precision=2,
-        description="Lightcuts refines a cut until every cluster's error bound is below this "
-                    "fraction of the pixel's estimate. Lower is more accurate and slower; 2% is "
+        description="Lightcuts refines a cut until its error (the pixel's, or every cluster's: Error "
+                    "Rule) is below this fraction of the pixel's estimate. Lower is more accurate and slower; 2% is "
                     "below what the eye notices (Weber's law)")
-    error_rule: EnumProperty(name="Error Rule", items=ERROR_RULE_ITEMS, default="CLUSTER",
-                             description="Lightcuts: what the threshold bounds")
+    error_rule: EnumProperty(name="Error Rule", items=ERROR_RULE_ITEMS, default="PIXEL",
+                             description="Lightcuts: what the threshold bounds (the pixel's total "
+                                         "error, or every cluster's: Walter 2005)")
     mdlc_error_rule: EnumProperty(name="Mdlc Error Rule", items=ERROR_RULE_ITEMS, default="PIXEL",
                                   description="Multidimensional lightcuts: what the threshold bounds "
                                               "(the pixel rule's error falls with the samples per pixel; "

@@ -57,9 +57,10 @@ void bind_methods(nb::module_ &m) {
                   [](Lightcuts *self, const LightForest &f, const GatherPoints &g, const Materials &mt,
                      const ShadingOptions &o, float threshold, uint32_t max_cut, uint32_t estimate_depth,
                      uint32_t steps_per_round, uint32_t active_points, const std::string &error_rule,
-                     float error_z, uint64_t seed) {
+                     float error_z, uint64_t seed, uint32_t traced_cut) {
                       new (self) Lightcuts(f, g, mt, o, {threshold, max_cut, estimate_depth, steps_per_round,
-                                                         active_points, parse_error_rule(error_rule), error_z, seed});
+                                                         active_points, parse_error_rule(error_rule), error_z, seed,
+                                                         traced_cut});
                   },
                   nb::arg("forest"), nb::arg("gather"), nb::arg("materials"), nb::arg("options"),
                   nb::arg("threshold") = 0.02f, nb::arg("max_cut") = 1000,
@@ -67,7 +68,7 @@ void bind_methods(nb::module_ &m) {
                   nb::arg("steps_per_round") = LightcutsSettings{}.steps_per_round,
                   nb::arg("active_points") = LightcutsSettings{}.active_points,
                   nb::arg("error_rule") = "cluster", nb::arg("error_z") = LightcutsSettings{}.error_z,
-                  nb::arg("seed") = 0, nb::keep_alive<1, 2>());
+                  nb::arg("seed") = 0, nb::arg("traced_cut") = LightcutsSettings{}.traced_cut, nb::keep_alive<1, 2>());
     bind_method(lightcuts);
     lightcuts
         .def_prop_ro("cut_size", [](const Lightcuts &s) { return copied_array<float>(s.cut_size()); },

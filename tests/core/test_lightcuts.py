@@ -119,15 +119,18 @@ def test03c_spots_pointing_away_cost_nothing(rng):
     assert lc.shadow_rays <= ex.shadow_rays
 
 
-def test03_fake_oracles(rng):
+@pytest.mark.parametrize("rule,max_cut", [("cluster", 150), ("pixel", 400)])
+def test03_fake_oracles(rng, rule, max_cut):
     """All occluded: exactly 0, and only a cut with bound 0 everywhere (every cluster a leaf,
     a frontier of leaves or out of reach: over 200 clusters for these 1500 lights) meets the
     threshold, so every cut is at max cut. All visible: the same cuts whatever the tile's ray buffer size (rounds
-    resume; the smallest buffer holds the frontiers of the three roots, 3 × 4 rays)."""
+    resume; the smallest buffer holds the frontiers of the three roots, 3 × 4 rays). The pixel
+    rule's cuts are larger here (mean 364 of at most 400 when all is visible; at 150 nearly
+    every cut reaches max cut with either rule)."""
     scene = glossy_cornell()
     gather = hits(scene)
-    ctx = context(scene, mixed_lights(rng, 1500), threshold=0.02, max_cut=150)
-    check_fake_oracles("lightcuts", ctx, gather, max_cut=150)
+    ctx = context(scene, mixed_lights(rng, 1500), threshold=0.02, max_cut=max_cut, error_rule=rule)
+    check_fake_oracles("lightcuts", ctx, gather, max_cut=max_cut)
 
 
 def test04_a_single_cluster_splits_direct_and_indirect_exactly(rng):
@@ -314,7 +317,7 @@ def test10_every_render_measures_its_own_error(scene_name):
         assert "measured_error" not in ex.stats
         refs[spp] = ex.passes["Direct"] + ex.passes["Indirect"]
     seen = ex.passes["Depth"][..., 0] < 1e9
-    for kw in (dict(method="lightcuts", estimate_depth=0), dict(method="lightcuts", error_rule="pixel"),
+    for kw in (dict(method="lightcuts", error_rule="cluster", estimate_depth=0), dict(method="lightcuts"),
                dict(method="mdlc", spp=4), dict(method="mrcs", rows=100, columns=200)):
         out = mc.render(scene, mc.RenderSettings(**kw, error_pixels=256, error_budget=100.0))
         m = out.stats["measured_error"]

@@ -80,10 +80,11 @@ class LightcutsMethod(Method):
         }
 
     def client(self, ctx, gather, tile_seed: int = 0):
+        depth, z = ctx.settings.rule_settings("lightcuts")
         return _core.Lightcuts(ctx.prepared["forest"], gather, ctx.materials, ctx.options,
                                threshold=ctx.settings.threshold, max_cut=ctx.settings.max_cut,
-                               estimate_depth=ctx.settings.estimate_depth, error_rule=ctx.settings.error_rule,
-                               error_z=ctx.settings.error_z, seed=mix_seed(ctx.settings.seed, tile_seed))
+                               estimate_depth=depth, error_rule=ctx.settings.error_rule,
+                               error_z=z, seed=mix_seed(ctx.settings.seed, tile_seed))
 
     def client_for(self, ctx, buffer, gather):
         # Each tile draws its own fresh representatives (pixel rule): keyed by its first pixel.
@@ -107,12 +108,13 @@ class MdlcMethod(LightcutsMethod):
 
     def client_for(self, ctx, buffer, gather):
         # Grouped by pixel, a specular path's entries each alone (GatherBuffer.groups).
+        depth, z = ctx.settings.rule_settings("mdlc")
         return _core.Mdlc(ctx.prepared["forest"], gather, ctx.materials, ctx.options,
                           np.ascontiguousarray(buffer.groups(ctx.image_size[0] * ctx.image_size[1]), np.int64),
                           np.ascontiguousarray(buffer.weight, np.float32),
                           threshold=ctx.settings.threshold, max_cut=ctx.settings.max_cut,
-                          seed=ctx.settings.seed, estimate_depth=ctx.settings.estimate_depth,
-                          error_rule=ctx.settings.mdlc_error_rule, error_z=ctx.settings.error_z)
+                          seed=ctx.settings.seed, estimate_depth=depth,
+                          error_rule=ctx.settings.mdlc_error_rule, error_z=z)
 
     def extra(self, client):
         # Per sample: pairs / the pixel's Σ weight, so the weighted pass is pairs per pixel.

@@ -13,21 +13,31 @@ ERROR_RULES = ("pixel", "cluster")
 PIXEL_FILTERS = ("box", "gaussian", "blackman_harris")   # Cycles' film filter types
 
 
+#: (method, error rule) → the estimate_depth and error_z that None stands for. Lightcuts' pixel
+#: rule: one fresh light per cluster and σ from the representative (lightcuts.cpp, pixel_deviation),
+#: z measured on bench_error's scenes (issue 13: 98 % of pixels within 2 %, ≥ 10× fewer rays);
+#: Walter's rule: four representatives (issue 4's accuracy, bench_lightcuts); mdlc: σ ≤ bound/2,
+#: z 0.3 (bench_mdlc).
+RULE_DEFAULTS = {("lightcuts", "pixel"): (0, 0.65), ("lightcuts", "cluster"): (2, 0.65),
+                 ("mdlc", "pixel"): (2, 0.3), ("mdlc", "cluster"): (2, 0.3)}
+
+
 @dataclass
 class RenderSettings:
     method: str = "auto"          # auto | exhaustive | lightcuts | mdlc | mrcs
     threshold: float = 0.02       # lightcuts relative error threshold (Weber's law, 2 %)
     max_cut: int = 1000           # lightcuts largest cut per gather point
-    estimate_depth: int = 2       # lightcuts: a cluster is estimated from its descendants this deep
-                                  # (0 = one representative, Walter 2005; 2 = four, see lightcuts.h)
-    error_rule: str = "cluster"   # lightcuts stop test: "pixel" bounds the pixel's total error and
+    estimate_depth: int | None = None  # lightcuts and mdlc: a cluster is estimated from its descendants
+                                  # this deep (0 = one representative, Walter 2005; 2 = four, see
+                                  # lightcuts.h); None: the rule's own (RULE_DEFAULTS)
+    error_rule: str = "pixel"     # lightcuts stop test: "pixel" bounds the pixel's total error and
                                   # evaluates the cut with fresh representatives (unbiased);
                                   # "cluster" is Walter 2005's (every cluster below the threshold)
     mdlc_error_rule: str = "pixel"  # mdlc's stop test: "pixel" (fresh gather and light draws per pair,
                                   # threshold / √spp: its error falls with samples, mdlc.h) or
                                   # "cluster" (Walter 2006, per pair; its error grows with spp)
-    error_z: float = 0.3          # pixel rule: stop when error_z × √Σσ² ≤ threshold × estimate (σ ≤ bound/2;
-                                  # 0.3 meets issue 13's targets on bench_error's scenes)
+    error_z: float | None = None  # pixel rules: stop when error_z × √Σσ² ≤ threshold × estimate;
+                                  # None: the method's own (RULE_DEFAULTS)
     rows: int = 300               # MRCS sampled rows (pixels)
     columns: int = 900            # MRCS clusters (rendered columns), per slice
     mrcs_slices: int = 1          # MRCS: image slices, each with its own rows, clustering and columns
@@ -80,15 +90,23 @@ class RenderSettings:
             raise ValueError(f"filter_width must be a finite number > 0 (pixels), got {self.filter_width!r}")
         if not self.error_budget > 0.0:
             raise ValueError(f"error_budget must be > 0, got {self.error_budget!r}")
-        if not self.error_z > 0.0:
-            raise ValueError(f"error_z must be > 0, got {self.error_z!r}")
-        if self.estimate_depth not in (0, 1, 2):
-            raise ValueError(f"estimate_depth must be 0, 1 or 2, got {self.estimate_depth!r}")
+        if self.error_z is not None and not (math.isfinite(self.error_z) and self.error_z > 0.0):
+            raise ValueError(f"error_z must be a finite number > 0 or None (the rule's own), got {self.error_z!r}")
+        if self.estimate_depth is not None and self.estimate_depth not in (0, 1, 2):
+            raise ValueError(f"estimate_depth must be 0, 1, 2 or None (the rule's own), got {self.estimate_depth!r}")
         if not 0.0 <= self.threshold < 1.0:
             raise ValueError(f"threshold must be in [0, 1), got {self.threshold!r}")
         self.path_limits()  # validates the bounces and splits
         if self.clamp is not None and not self.clamp >= 0.0:
             raise ValueError(f"clamp must be ≥ 0 (0 = off) or None (auto), got {self.clamp!r}")
+
+    def rule_settings(self, method: str) -> tuple[int, float]:
+        """(estimate_depth, error_z) of `method` ("lightcuts" or "mdlc") under its error rule:
+        the ones set, else RULE_DEFAULTS'."""
+        rule = self.mdlc_error_rule if method == "mdlc" else self.error_rule
+        depth, z = RULE_DEFAULTS[method, rule]
+        return (depth if self.estimate_depth is None else self.estimate_depth,
+                z if self.error_z is None else self.error_z)
 
     def tile_side(self) -> int:
         """Pixels per tile side: `tile_size`, smaller when there are many samples per pixel, so
