@@ -70,6 +70,9 @@ Lightcuts::HeapEntry Lightcuts::request(Point &pt, uint32_t g, uint32_t tree, ui
         if (known[j] < 0) __builtin_prefetch(&t.lights[f.rep[j]]);
     }
     // The bound counts only the frontier nodes that are not leaves (the header).
+    // The pixel rule's key is the cluster's standard deviation bound: each frontier node that is
+    // not a leaf is estimated by one light, a value in [0, b_j], so σ_j ≤ b_j / 2 (the largest
+    // deviation of a variable in an interval), and the strata are independent: σ² = Σ σ_j².
     float bound = 0.f;
     bool reaches = nd.leaf();
     if (!nd.leaf()) {
@@ -79,7 +82,15 @@ Lightcuts::HeapEntry Lightcuts::request(Point &pt, uint32_t g, uint32_t tree, ui
             bound = bound_luminance(scale_bound(unit, f.inexact));
         } else if (reaches) {
             c.reaches = 1;
-            bound = add_deviation(pt, pixel_deviation(pt, t, node, unit, f.rep[0]));
+            Frontier scratch_e;
+            const Frontier &fe = frontier_at(t, node, settings_.estimate_depth, &scratch_e);
+            double variance = 0.0;
+            for (uint32_t j = 0; j < fe.count; ++j)
+                if (!((fe.leaf_mask >> j) & 1u)) {
+                    const double b = bound_luminance(scale_bound(unit, fe.intensity(j)));
+                    variance += 0.25 * b * b;
+                }
+            bound = add_deviation(pt, std::sqrt(variance));
         }
     }
     // Pixel rule: past traced_cut clusters, a new representative of a cluster that is not a leaf
@@ -124,37 +135,6 @@ Lightcuts::HeapEntry Lightcuts::request(Point &pt, uint32_t g, uint32_t tree, ui
     }
     pt.estimate += c.estimate;
     return {bound, slot};
-}
-
-// The pixel rule's standard deviation of a cluster (`node`, M·G bound per unit intensity `unit`,
-// first-stage representative `rep`). The second stage estimates each frontier node j that is not
-// a leaf by one light drawn by the bounds (sample_by_bound), a value X_j in [0, b_j], b_j the
-// node's bound: so σ_j² ≤ b_j²/4 (the widest variance in an interval), and, since X_j² ≤ b_j X_j,
-// σ_j² ≤ E[X_j²] ≤ b_j μ_j. μ_j is unknown; the representative's value before visibility, over
-// the cluster's bound, r (Walter's estimate, unbiased for the cluster's unoccluded sum over the
-// tree's choice of representative, never below the visible one), estimates μ_j / b_j, floored
-// at kMinRatio (one light can miss the cluster's bright part): σ² = Σ_j min(1/4, r) b_j². The
-// strata are independent. Both bounds are loose where the values sit near their mean, which
-// error_z < 1 takes up (measured, bench_error); cf. Nabata et al. 2016, "An Error Estimation
-// Framework for Many-Light Rendering" (clusters as stratified samples).
-double Lightcuts::pixel_deviation(const Point &pt, const LightTree &t, uint32_t node, Vec3 unit, uint32_t rep) const {
-    constexpr double kMinRatio = 0.05;
-    Frontier scratch;
-    const Frontier &fe = frontier_at(t, node, settings_.estimate_depth, &scratch);
-    double sum_b2 = 0.0;
-    for (uint32_t j = 0; j < fe.count; ++j)
-        if (!((fe.leaf_mask >> j) & 1u)) {
-            const double b = bound_luminance(scale_bound(unit, fe.intensity(j)));
-            sum_b2 += b * b;
-        }
-    const double bound = bound_luminance(scale_bound(unit, t.nodes[node].intensity()));
-    double ratio = 0.25;
-    LightSample s;
-    if (bound > 0.0 && bound < double(kMustRefine) && evaluate_light(t.lights[rep], pt.bp.sp, options_, &s))
-        ratio = std::min(0.25, std::max(kMinRatio, luminance_of_product(s.value, t.nodes[node].intensity()) / bound));
-    else if (bound > 0.0 && bound < double(kMustRefine))
-        ratio = kMinRatio;  // the representative cannot reach the point
-    return std::sqrt(ratio * sum_b2);  // ≥ kUnboundedSigma for an unbounded b_j (add_deviation)
 }
 
 // Step 1 of the cut (Walter 2005, sec. 3): the coarsest cut, the root of every tree.

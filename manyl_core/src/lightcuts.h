@@ -42,9 +42,9 @@ struct LightcutsSettings {
     uint32_t steps_per_round = 32;     ///< most refinement steps of a point in one round
     uint32_t active_points = 32;       ///< points refined at once (their cuts stay in the cache)
     ErrorRule error_rule = ErrorRule::kCluster;
-    /// Pixel rule: the multiple of the cut's estimated deviation √Σσ² that must stay below
-    /// threshold × estimate (σ: Lightcuts::request; 0.65 measured, bench_error).
-    float error_z = 0.65f;
+    /// Pixel rule: the multiple of the cut's deviation bound √Σσ² that must stay below
+    /// threshold × estimate (σ ≤ bound / 2: Lightcuts::request; 0.6 measured, bench_error).
+    float error_z = 0.6f;
     uint64_t seed = 0;                 ///< the pixel rule's fresh representatives
     /// Pixel rule: the first stage traces its representatives' shadow rays while the cut holds
     /// fewer clusters than this; a later one takes its parent's visibility (leaves: always traced).
@@ -98,9 +98,6 @@ private:
     /// Sets bit kp of *claimed for every parent frontier entry kp it reuses.
     HeapEntry request(Point &pt, uint32_t g, uint32_t tree, uint32_t node, uint32_t slot, const Cluster *parent,
                       const Frontier *parent_frontier, uint32_t *claimed, RayBatch &rays);
-    /// Pixel rule: the estimated standard deviation of cluster `node` (`unit`: its M·G bound per
-    /// unit intensity; `rep`: its first-stage representative).
-    double pixel_deviation(const Point &pt, const LightTree &t, uint32_t node, Vec3 unit, uint32_t rep) const;
     // The engine's hooks (refine.h).
     void start(Point &pt, uint32_t g, RayBatch &rays);
     float threshold(const Point &) const { return settings_.relative_threshold; }

@@ -13,6 +13,8 @@ Scalability: the same scene with 10k … 1M lights (same total power), the avera
 Builder: cuts of the locally-ordered tree against the paper's greedy clustering.
 Sweep: other thresholds and estimate depths (0 = the paper's one representative per cluster)
 on the exhaustive subset, against the same exhaustive run.
+Every run uses Walter's per-cluster rule (error_rule "cluster"); the default pixel rule is
+measured by bench_error.py.
 """
 from __future__ import annotations
 
@@ -170,7 +172,8 @@ def accuracy_and_speed(args, scene, tracer, report):
 
 
 def lightcuts_settings(args, threshold=None, depth=None) -> mc.RenderSettings:
-    return mc.RenderSettings(indirect=False, method="lightcuts", threshold=args.threshold if threshold is None else threshold,
+    return mc.RenderSettings(indirect=False, method="lightcuts", error_rule="cluster",
+                             threshold=args.threshold if threshold is None else threshold,
                              max_cut=args.max_cut, clamp=args.clamp, seed=args.seed,
                              estimate_depth=args.estimate_depth if depth is None else depth)
 

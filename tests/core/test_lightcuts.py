@@ -274,20 +274,25 @@ def test08_a_reused_forest_gives_the_same_render_and_statistics():
     assert a["average_cut_size"] == b["average_cut_size"] > 1
 
 
+@pytest.mark.slow
 def test09_the_pixel_rule_is_unbiased(rng):
     """The pixel rule evaluates its chosen cut with fresh lights drawn inside the frontier nodes
     (lightcuts.h, ErrorRule::kPixel), so the stop test cannot bias it: over 16 seeds the mean of
     each image quadrant's luminance matches exhaustive (z-test, stats.z_test), and the same
-    test rejects the estimates scaled by 1.005 (a 0.5 % bias), so it has the power to see one."""
+    test rejects the estimates scaled by 1.005 (a 0.5 % bias), so it has the power to see one;
+    the 16 seeds' mean image is within 0.1 % of exhaustive. 32² pixels: with one fresh light per
+    cluster the standard error of that mean is 0.029 % here (0.047 % at 16², where these seeds
+    read +0.106 %, 2.3 standard errors; seeds 16–63 there: +0.002 / −0.020 / −0.075 %)."""
     from stats import luminance, z_test
-    scene = cornell_box(16, 16, light=None)
+    side = 32
+    scene = cornell_box(side, side, light=None)
     lights = mixed_lights(rng, 3000)
     gather = hits(scene)
     tracer = Tracer(scene.vertices, scene.triangles)
     ctx0 = context(scene, lights)
     ref = shade("exhaustive", ctx0, gather, tracer.visible)
     ref_l = luminance(np.asarray(ref.direct) + np.asarray(ref.indirect))
-    quadrant = (gather.pixel % 16 >= 8).astype(int) + 2 * (gather.pixel // 16 >= 8)
+    quadrant = (gather.pixel % side >= side // 2).astype(int) + 2 * (gather.pixel // side >= side // 2)
     sums = lambda lum: np.array([lum[quadrant == q].sum() for q in range(4)])
     samples = []
     for seed in range(16):

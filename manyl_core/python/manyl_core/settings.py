@@ -14,11 +14,10 @@ PIXEL_FILTERS = ("box", "gaussian", "blackman_harris")   # Cycles' film filter t
 
 
 #: (method, error rule) → the estimate_depth and error_z that None stands for. Lightcuts' pixel
-#: rule: one fresh light per cluster and σ from the representative (lightcuts.cpp, pixel_deviation),
-#: z measured on bench_error's scenes (issue 13: 98 % of pixels within 2 %, ≥ 10× fewer rays);
-#: Walter's rule: four representatives (issue 4's accuracy, bench_lightcuts); mdlc: σ ≤ bound/2,
-#: z 0.3 (bench_mdlc).
-RULE_DEFAULTS = {("lightcuts", "pixel"): (0, 0.65), ("lightcuts", "cluster"): (2, 0.65),
+#: rule: one fresh light per cluster, σ ≤ bound/2, z measured on bench_error's scenes (issue 13:
+#: ≥ 95 % of pixels within 2 %, ≥ 10× fewer rays than exhaustive); Walter's rule: four
+#: representatives (issue 4's accuracy, bench_lightcuts); mdlc: z 0.3 (bench_mdlc).
+RULE_DEFAULTS = {("lightcuts", "pixel"): (0, 0.6), ("lightcuts", "cluster"): (2, 0.6),
                  ("mdlc", "pixel"): (2, 0.3), ("mdlc", "cluster"): (2, 0.3)}
 
 
