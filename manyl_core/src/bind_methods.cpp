@@ -73,6 +73,11 @@ void bind_methods(nb::module_ &m) {
     lightcuts
         .def_prop_ro("cut_size", [](const Lightcuts &s) { return copied_array<float>(s.cut_size()); },
                      nb::rv_policy::automatic, D(Lightcuts, cut_size))
+        .def("set_keys",
+             [](Lightcuts &s, nb::ndarray<const uint64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> keys) {
+                 s.set_keys(std::vector<uint64_t>(keys.data(), keys.data() + keys.shape(0)));
+             },
+             nb::arg("keys"), "Pixel rule: each gather point's stream of fresh draws (default: its index).")
         .def_prop_ro("rounds", &Lightcuts::rounds, D(Lightcuts, rounds))
         .def_prop_ro("cut_estimate", [](const Lightcuts &s) { return copied_array<float>(s.cut_estimate()); },
                      nb::rv_policy::automatic, D(Lightcuts, cut_estimate))

@@ -46,6 +46,13 @@ Lightcuts::Lightcuts(const LightForest &forest, const GatherPoints &gather, cons
     cut_deviation_.assign(m, 0.f);
 }
 
+void Lightcuts::set_keys(std::vector<uint64_t> keys) {
+    if (keys.size() != cut_size_.size())
+        throw std::invalid_argument("Lightcuts.set_keys: expected " + std::to_string(cut_size_.size()) +
+                                    " keys (one per gather point), got " + std::to_string(keys.size()));
+    keys_ = std::move(keys);
+}
+
 const Frontier &Lightcuts::frontier(const LightTree &t, uint32_t node, Frontier *scratch) const {
     return frontier_at(t, node, choose_depth_, scratch);
 }
@@ -231,7 +238,7 @@ void Lightcuts::evaluate(uint32_t g, RayBatch &rays, size_t capacity) {
             uint32_t leaf = nodes[j];
             double weight = 1.0;
             if (!((f.leaf_mask >> j) & 1u))
-                leaf = sample_by_bound(pt.bp, t, nodes[j], uniform01(settings_.seed, g, 4ull * pt.fresh_next + j),
+                leaf = sample_by_bound(pt.bp, t, nodes[j], uniform01(settings_.seed, keys_.empty() ? g : keys_[g], 4ull * pt.fresh_next + j),
                                        options_, &weight);
             if (!(weight > 0.0)) continue;
             const LightNode &light = t.nodes[leaf];

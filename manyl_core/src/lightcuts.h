@@ -79,6 +79,9 @@ public:
     Lightcuts(const LightForest &forest, const GatherPoints &gather, const Materials &materials,
               const ShadingOptions &options, LightcutsSettings settings);
     const MethodResult &result() const { return result_; }
+    /// Pixel rule: gather point g's fresh representatives are drawn from stream keys[g] (default g),
+    /// so that a point draws the same lights whatever tile it is shaded in.
+    void set_keys(std::vector<uint64_t> keys);
     /// Nodes in each gather point's final cut (0 until the point is finished).
     const std::vector<uint32_t> &cut_size() const { return cut_size_; }
     /// Per gather point, the luminance of the first stage's estimate when its cut stopped.
@@ -120,6 +123,7 @@ private:
     uint32_t choose_depth_ = 0;  ///< the frontier depth of the first stage's estimate
     std::vector<uint32_t> cut_size_;
     std::vector<float> cut_estimate_, cut_deviation_;
+    std::vector<uint64_t> keys_;  ///< per gather point, its stream of fresh draws (empty: its index)
     MethodResult result_;
 };
 

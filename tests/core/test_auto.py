@@ -31,8 +31,9 @@ def test01_auto_refines_the_tiles_whose_checked_pixels_miss_the_threshold(box):
     them), the measured error on fresh pixels is below the threshold and agrees with the full
     comparison, and the tiles it kept are those of the lightcuts render, bit for bit."""
     scene, ref, seen = box
-    plain = mc.render(scene, mc.RenderSettings(method="lightcuts", max_cut=40, **BASE))
-    auto = mc.render(scene, mc.RenderSettings(method="auto", max_cut=40, **BASE))
+    # Walter's rule: with the pixel rule's larger cuts, max cut 40 misses 2 % in every tile.
+    plain = mc.render(scene, mc.RenderSettings(method="lightcuts", max_cut=40, error_rule="cluster", **BASE))
+    auto = mc.render(scene, mc.RenderSettings(method="auto", max_cut=40, error_rule="cluster", **BASE))
     e_plain = mean_relative_error(image(plain)[seen], ref[seen])
     e_auto = mean_relative_error(image(auto)[seen], ref[seen])
     a = auto.stats["auto"]

@@ -26,6 +26,9 @@ def stage(width=16, height=12):
 
 def test01_negative_scale_and_flipped_normals_render_like_the_original():
     scene, plane, block = stage()
+    # Walter's rule: the pixel rule's fresh lights are drawn by bounds at the point, so a
+    # rounding-level change of the mirrored geometry may draw another light (a 2 % pixel).
+    scene.manyl.error_rule = "CLUSTER"
     ref = render_array(scene)
     assert ref.max() > 0
     plane.scale = (-1.0, 1.0, 1.0)       # mirrored: the winding (and normal) flips

@@ -87,8 +87,12 @@ class LightcutsMethod(Method):
                                error_z=z, seed=mix_seed(ctx.settings.seed, tile_seed))
 
     def client_for(self, ctx, buffer, gather):
-        # Each tile draws its own fresh representatives (pixel rule): keyed by its first pixel.
-        return self.client(ctx, gather, int(buffer.pixel[0]) + 1 if len(buffer.pixel) else 0)
+        # The pixel rule's fresh representatives: each entry's stream is keyed by its place in
+        # the image (entry_keys), so the image does not depend on the tiles.
+        client = self.client(ctx, gather)
+        if len(buffer.pixel):
+            client.set_keys(entry_keys(buffer, ctx.image_size[0] * ctx.image_size[1]))
+        return client
 
     def extra(self, client):
         return {"Cut Size": client.cut_size}
@@ -122,6 +126,19 @@ class MdlcMethod(LightcutsMethod):
 
     def finish(self, ctx, client):
         accumulate_cut_stats(ctx, "mdlc", "pixels", client.pixel_cut_size, client)
+
+
+def entry_keys(buffer, pixel_count: int) -> np.ndarray:
+    """A key per gather entry that is unique in the image and the same whatever tile holds it:
+    its group (GatherBuffer.groups: the pixel, or its specular path's id) × 2²⁰ + how many entries
+    of that group come before it in the buffer (a pixel's entries stay together and in order)."""
+    group = buffer.groups(pixel_count).astype(np.int64)
+    order = np.argsort(group, kind="stable")
+    sorted_group = group[order]
+    starts = np.flatnonzero(np.r_[True, sorted_group[1:] != sorted_group[:-1]])
+    rank = np.empty(len(group), np.int64)
+    rank[order] = np.arange(len(group)) - np.repeat(starts, np.diff(np.r_[starts, len(group)]))
+    return np.ascontiguousarray((group.astype(np.uint64) << np.uint64(20)) + rank.astype(np.uint64))
 
 
 def mix_seed(seed: int, stream: int) -> int:
