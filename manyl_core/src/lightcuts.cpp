@@ -28,6 +28,8 @@ Lightcuts::Lightcuts(const LightForest &forest, const GatherPoints &gather, cons
     if (settings.estimate_depth > kMaxEstimateDepth)
         throw std::invalid_argument("Lightcuts: estimate_depth must be 0 … " + std::to_string(kMaxEstimateDepth) +
                                     ", got " + std::to_string(settings.estimate_depth));
+    if (!(settings.error_z > 0.f && std::isfinite(settings.error_z)))
+        throw std::invalid_argument("Lightcuts: error_z must be a finite number > 0, got " + std::to_string(settings.error_z));
     if (settings.steps_per_round < 1) throw std::invalid_argument("Lightcuts: steps_per_round must be at least 1");
     if (settings.active_points < 1) throw std::invalid_argument("Lightcuts: active_points must be at least 1");
     if (settings.member_depth > int32_t(settings.estimate_depth))
@@ -102,6 +104,15 @@ uint32_t Lightcuts::member_depth(uint32_t members) const {
     return settings_.estimate_depth - halvings;
 }
 
+void Lightcuts::set_keys(std::vector<uint64_t> keys) {
+    if (keys.size() != stream_.size())
+        throw std::invalid_argument("Lightcuts.set_keys: expected " + std::to_string(stream_.size()) +
+                                    " keys (one per gather point), got " + std::to_string(keys.size()));
+    if (!member_bp_.empty())
+        throw std::invalid_argument("Lightcuts.set_keys: a shared cut keys its draws by its groups");
+    stream_ = std::move(keys);
+}
+
 const Frontier &Lightcuts::frontier(const LightTree &t, uint32_t node, Frontier *scratch) const {
     return frontier_at(t, node, choose_depth_, scratch);
 }
@@ -149,14 +160,24 @@ Lightcuts::HeapEntry Lightcuts::request(Point &pt, uint32_t g, uint32_t tree, ui
             bound = add_deviation(pt, std::sqrt(variance));
         }
     }
+    // Pixel rule: past traced_cut clusters, a new representative of a cluster that is not a leaf
+    // gets no ray; it is counted visible where its parent's representative is (or its ray is in
+    // flight). Its value only scales the threshold (the second stage evaluates the cut afresh),
+    // and a shadow ray per refinement is what the first stage spent most of its rays on.
+    const bool untraced = settings_.error_rule == ErrorRule::kPixel && parent && !nd.leaf() &&
+                          pt.heap.size() >= settings_.traced_cut;
+    const bool parent_visible = parent && ((parent->in_flight & 1u) || max_component(parent->unit[0]) > 0.f);
     // A cluster whose full bound is 0 holds no light that reaches the point: no rays.
     if (reaches) {
         for (uint32_t j = 0; j < f.count; ++j) {
             const Vec3 intensity = f.intensity(j);
+            // A leaf's value is kept (finish): one that would reuse an untraced value is traced.
+            if (known[j] >= 0 && parent->untraced && nd.leaf()) known[j] = -1;
             if (known[j] >= 0) {
                 const uint32_t kp = uint32_t(known[j]);
                 *claimed |= 1u << kp;
                 c.unit[j] = parent->unit[kp];
+                c.untraced |= parent->untraced;
                 if (!(max_component(c.unit[j]) > 0.f)) continue;  // occluded, or cannot contribute
                 const float e = float(luminance_of_product(c.unit[j], intensity));
                 c.estimate += e;
@@ -165,8 +186,15 @@ Lightcuts::HeapEntry Lightcuts::request(Point &pt, uint32_t g, uint32_t tree, ui
             }
             LightSample s;
             if (!evaluate_light(t.lights[f.rep[j]], pt.bp.sp, options_, &s)) continue;
-            // Counted as visible until submit says otherwise.
             const float e = float(luminance_of_product(s.value, intensity));
+            if (untraced) {
+                c.untraced = 1;
+                if (!parent_visible) continue;
+                c.unit[j] = s.value;
+                c.estimate += e;
+                continue;
+            }
+            // Counted as visible until submit says otherwise.
             c.unit[j] = s.value;
             c.estimate += e;
             queue_ray(pt, g, c, slot, j, tree, f.rep[j], e, s, rays);
@@ -327,7 +355,8 @@ void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, const Cluster &c, 
     }
     Frontier scratch;
     // The first stage's lights at the leader, their values c.unit.
-    const Frontier *chosen = leader ? &frontier(t, c.node, &scratch) : nullptr;
+    // Not where the first stage took a representative's visibility from its parent (untraced).
+    const Frontier *chosen = leader && !c.untraced ? &frontier(t, c.node, &scratch) : nullptr;
     const uint32_t below = settings_.estimate_depth - depth;
     for (uint32_t piece = 0; piece < count_pieces; ++piece) {
         uint32_t nodes[kMaxFrontier];

@@ -61,12 +61,16 @@ struct LightcutsSettings {
     uint32_t steps_per_round = 32;     ///< most refinement steps of a point in one round
     uint32_t active_points = 32;       ///< points refined at once (their cuts stay in the cache)
     ErrorRule error_rule = ErrorRule::kCluster;
-    /// Pixel rule: the multiple of the deviation bound that must stay below the threshold.
-    float error_z = 0.3f;
+    /// Pixel rule: the multiple of the cut's deviation bound √Σσ² that must stay below
+    /// threshold × estimate (σ ≤ bound / 2: Lightcuts::request; 0.6 measured, bench_error).
+    float error_z = 0.6f;
     uint64_t seed = 0;                 ///< the pixel rule's fresh representatives
     /// Shared cut: the frontier depth of a member's draws (the header); -1: estimate_depth −
     /// ⌊log2 members⌋.
     int32_t member_depth = -1;
+    /// Pixel rule: the first stage traces its representatives' shadow rays while the cut holds
+    /// fewer clusters than this; a later one takes its parent's visibility (leaves: always traced).
+    uint32_t traced_cut = 8;
 };
 
 /// Largest estimate_depth: a frontier of at most 4 nodes (depth 2 meets issue 4's accuracy,
@@ -88,6 +92,7 @@ struct alignas(64) LightcutsCluster {
     uint8_t in_flight = 0;    ///< bit j: unit[j] waits for its shadow ray (counted visible)
     uint8_t ray[kMaxFrontier] = {};  ///< in flight: unit[j]'s ray is the cut's ray ray[j] of the round
     uint8_t reaches = 0;      ///< pixel rule: not a leaf, and some of its light may reach the point
+    uint8_t untraced = 0;     ///< pixel rule: unit[0]'s visibility is its parent's, not its own ray's
     float estimate = 0.f;     ///< luminance of Σ unit[j] × intensity of frontier node j
     Vec3 unit[kMaxFrontier];  ///< M·G·V per unit intensity of frontier node j's representative
 };
@@ -100,6 +105,9 @@ public:
     Lightcuts(const LightForest &forest, const GatherPoints &gather, const Materials &materials,
               const ShadingOptions &options, LightcutsSettings settings, const std::vector<int64_t> &groups = {});
     const MethodResult &result() const { return result_; }
+    /// Pixel rule: gather point g's fresh representatives are drawn from stream keys[g] (default g),
+    /// so that a point draws the same lights whatever tile it is shaded in.
+    void set_keys(std::vector<uint64_t> keys);
     /// Nodes in each gather point's final cut (0 until the point is finished).
     const std::vector<uint32_t> &cut_size() const { return cut_size_; }
     /// Per gather point, the luminance of the first stage's estimate when its cut stopped.

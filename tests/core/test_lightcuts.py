@@ -119,15 +119,18 @@ def test03c_spots_pointing_away_cost_nothing(rng):
     assert lc.shadow_rays <= ex.shadow_rays
 
 
-def test03_fake_oracles(rng):
+@pytest.mark.parametrize("rule,max_cut", [("cluster", 150), ("pixel", 400)])
+def test03_fake_oracles(rng, rule, max_cut):
     """All occluded: exactly 0, and only a cut with bound 0 everywhere (every cluster a leaf,
     a frontier of leaves or out of reach: over 200 clusters for these 1500 lights) meets the
     threshold, so every cut is at max cut. All visible: the same cuts whatever the tile's ray buffer size (rounds
-    resume; the smallest buffer holds the frontiers of the three roots, 3 × 4 rays)."""
+    resume; the smallest buffer holds the frontiers of the three roots, 3 × 4 rays). The pixel
+    rule's cuts are larger here (mean 364 of at most 400 when all is visible; at 150 nearly
+    every cut reaches max cut with either rule)."""
     scene = glossy_cornell()
     gather = hits(scene)
-    ctx = context(scene, mixed_lights(rng, 1500), threshold=0.02, max_cut=150)
-    check_fake_oracles("lightcuts", ctx, gather, max_cut=150)
+    ctx = context(scene, mixed_lights(rng, 1500), threshold=0.02, max_cut=max_cut, error_rule=rule)
+    check_fake_oracles("lightcuts", ctx, gather, max_cut=max_cut)
 
 
 def test04_a_single_cluster_splits_direct_and_indirect_exactly(rng):
@@ -275,16 +278,22 @@ def test09_the_pixel_rule_is_unbiased(rng):
     """The pixel rule evaluates its chosen cut with fresh lights drawn inside the frontier nodes
     (lightcuts.h, ErrorRule::kPixel), so the stop test cannot bias it: over 16 seeds the mean of
     each image quadrant's luminance matches exhaustive (z-test, stats.z_test), and the same
-    test rejects the estimates scaled by 1.005 (a 0.5 % bias), so it has the power to see one."""
+    test rejects the estimates scaled by 1.005 (a 0.5 % bias), so it has the power to see one;
+    the 16 seeds' mean image is within 0.1 % of exhaustive. With one fresh light per cluster
+    (the default) that mean's standard error is ~0.06 % here: seeds 0–15 / 16–31 / 32–47 /
+    48–63 read +0.024 / −0.100 / +0.054 / +0.022 % (64 seeds: +0.000 %), so the 0.1 % check
+    has little margin; the per-seed images' means are bimodal (±0.15 %: a bright cluster's
+    draw), which at 32² failed the z-test for seeds 0–15 (+0.095 %, 13 of 16 positive)."""
     from stats import luminance, z_test
-    scene = cornell_box(16, 16, light=None)
+    side = 16
+    scene = cornell_box(side, side, light=None)
     lights = mixed_lights(rng, 3000)
     gather = hits(scene)
     tracer = Tracer(scene.vertices, scene.triangles)
     ctx0 = context(scene, lights)
     ref = shade("exhaustive", ctx0, gather, tracer.visible)
     ref_l = luminance(np.asarray(ref.direct) + np.asarray(ref.indirect))
-    quadrant = (gather.pixel % 16 >= 8).astype(int) + 2 * (gather.pixel // 16 >= 8)
+    quadrant = (gather.pixel % side >= side // 2).astype(int) + 2 * (gather.pixel // side >= side // 2)
     sums = lambda lum: np.array([lum[quadrant == q].sum() for q in range(4)])
     samples = []
     for seed in range(16):
@@ -314,7 +323,8 @@ def test10_every_render_measures_its_own_error(scene_name):
         assert "measured_error" not in ex.stats
         refs[spp] = ex.passes["Direct"] + ex.passes["Indirect"]
     seen = ex.passes["Depth"][..., 0] < 1e9
-    for kw in (dict(method="lightcuts", estimate_depth=0), dict(method="lightcuts", error_rule="pixel"),
+    for kw in (dict(method="lightcuts", error_rule="cluster", estimate_depth=0),
+               dict(method="lightcuts", error_rule="pixel"),
                dict(method="mdlc", spp=4), dict(method="mrcs")):   # MRCS 300/900, its slices chosen
         out = mc.render(scene, mc.RenderSettings(**kw, error_pixels=256, error_budget=100.0))
         m = out.stats["measured_error"]

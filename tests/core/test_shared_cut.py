@@ -29,7 +29,7 @@ def pixel_image(client, gather, pixels):
 
 
 def shared_context(scene, lights, **settings):
-    ctx = context(scene, lights, error_rule="pixel", **settings)
+    ctx = context(scene, lights, **{"error_rule": "pixel", "share_cut": True, **settings})
     return dataclasses.replace(ctx, image_size=(scene.camera.width, scene.camera.height))
 
 
@@ -65,7 +65,8 @@ def test02_the_error_falls_with_samples(rng):
     """Relative RMSE against exhaustive at the same samples falls from 4 to 16 to 64 spp (each
     sample draws afresh, so the pixel's error falls as 1/√spp); at 4 spp, members that draw
     from the frontier at estimate_depth (share_depth 2) have less error than the automatic
-    depth 0 (one draw a sample per cluster)."""
+    depth 0 (one draw a sample per cluster). The first stage's frontier is set to 2 here (the
+    pixel rule's own is 0, where the automatic share depth is 0 at any spp)."""
     scene = cornell_box(10, 10, light=None)
     lights = mixed_lights(rng, 2000)
     tracer = Tracer(scene.vertices, scene.triangles)
@@ -77,7 +78,7 @@ def test02_the_error_falls_with_samples(rng):
                           gather, n)
         err = []
         for seed in range(3):
-            ctx = shared_context(scene, lights, spp=spp, seed=seed, share_depth=depth)
+            ctx = shared_context(scene, lights, spp=spp, seed=seed, share_depth=depth, estimate_depth=2)
             err.append(relative_rmse(pixel_image(shade("lightcuts", ctx, gather, tracer.visible), gather, n), ref))
         errors[spp, depth] = float(np.mean(err))
     assert errors[4, -1] > errors[16, -1] > errors[64, -1] > 0, errors
@@ -93,7 +94,7 @@ def test03_image_does_not_depend_on_threads_or_tiles(change):
     from blend_scenes import light_scenes as ls
     box = (ls.to_scene(ls.cornell_specular_spec(16, 16, light="area", segments=16, rings=8)) if change == "glass"
            else cornell_box(24, 24, light="area"))
-    base = dict(method="lightcuts", error_rule="pixel", spp=4, light_budget=600, vpls=600, bounces=1, seed=5)
+    base = dict(method="lightcuts", error_rule="pixel", share_cut=True, spp=4, light_budget=600, vpls=600, bounces=1, seed=5)
     pairs = {"threads": ({"threads": 1, "tile_size": 8}, {"threads": 3, "tile_size": 8}),
              "tile_size": ({"threads": 1, "tile_size": 5}, {"threads": 1, "tile_size": 24}),
              "glass": ({"threads": 1, "tile_size": 5}, {"threads": 2, "tile_size": 16})}[change]
@@ -123,4 +124,5 @@ def test04_bad_input_is_named(rng):
         mc.RenderSettings(share_depth=3)
     assert not mc.RenderSettings(error_rule="pixel", spp=1).shares_cut()      # one centre sample: its own cut
     assert not mc.RenderSettings(error_rule="cluster", spp=4).shares_cut()    # Walter's rule has no second stage
-    assert mc.RenderSettings(error_rule="pixel", spp=4).shares_cut()
+    assert not mc.RenderSettings(error_rule="pixel", spp=4).shares_cut()     # off by default (README)
+    assert mc.RenderSettings(error_rule="pixel", spp=4, share_cut=True).shares_cut()
