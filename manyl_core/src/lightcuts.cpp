@@ -149,15 +149,7 @@ Lightcuts::HeapEntry Lightcuts::request(Point &pt, uint32_t g, uint32_t tree, ui
             bound = bound_luminance(scale_bound(unit, f.inexact));
         } else if (reaches) {
             c.reaches = 1;
-            Frontier scratch_e;
-            const Frontier &fe = frontier_at(t, node, settings_.estimate_depth, &scratch_e);
-            double variance = 0.0;
-            for (uint32_t j = 0; j < fe.count; ++j)
-                if (!((fe.leaf_mask >> j) & 1u)) {
-                    const double b = bound_luminance(scale_bound(unit, fe.intensity(j)));
-                    variance += 0.25 * b * b;
-                }
-            bound = add_deviation(pt, std::sqrt(variance));
+            bound = add_deviation(pt, std::sqrt(frontier_variance(t, node, unit)));
         }
     }
     // Pixel rule: past traced_cut clusters, a new representative of a cluster that is not a leaf
@@ -313,6 +305,14 @@ double Lightcuts::member_sigma(const BoundPoint &bp, const LightTree &t, uint32_
     if (nd.leaf()) return 0.0;
     const Vec3 unit = nd.unit_bound(bp, t.kind, options_);
     if (!(max_component(scale_bound(unit, nd.intensity())) > 0.f)) return 0.0;
+    const double variance = frontier_variance(t, node, unit);
+    return variance > 0.0 ? std::sqrt(variance) : std::numeric_limits<double>::min();
+}
+
+// Each frontier node at estimate_depth that is not a leaf is estimated by one light, a value in
+// [0, b_j] with b_j its bound, so σ_j ≤ b_j / 2 (the widest deviation in an interval); the
+// strata are independent: σ² = Σ σ_j².
+double Lightcuts::frontier_variance(const LightTree &t, uint32_t node, Vec3 unit) const {
     Frontier scratch;
     const Frontier &f = frontier_at(t, node, settings_.estimate_depth, &scratch);
     double variance = 0.0;
@@ -321,7 +321,7 @@ double Lightcuts::member_sigma(const BoundPoint &bp, const LightTree &t, uint32_
             const double b = bound_luminance(scale_bound(unit, f.intensity(j)));
             variance += 0.25 * b * b;
         }
-    return variance > 0.0 ? std::sqrt(variance) : std::numeric_limits<double>::min();
+    return variance;
 }
 
 void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, const Cluster &c, uint32_t depth, uint64_t draw,

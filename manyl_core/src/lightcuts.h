@@ -147,6 +147,9 @@ private:
     /// chose the cut, so the first stage's values there are reused.
     void evaluate_at(uint32_t g, const BoundPoint &bp, const Cluster &c, uint32_t depth, uint64_t draw, uint32_t rank,
                      uint32_t members, uint64_t group_stream, double limit, RayBatch &rays);
+    /// Σσ² of cluster `node` (`unit`: its M·G bound per unit intensity) from its frontier at
+    /// estimate_depth, σ_j ≤ b_j / 2 for the frontier nodes that are not leaves.
+    double frontier_variance(const LightTree &t, uint32_t node, Vec3 unit) const;
     /// A member's deviation bound of `node` at bp (as the first stage's); 0: no light of it reaches bp.
     double member_sigma(const BoundPoint &bp, const LightTree &t, uint32_t node) const;
     /// One light of the cut's estimate at g: a ray for it (the value reused where `chosen`,
