@@ -24,49 +24,11 @@ sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 import bpy  # noqa: E402
 
 import manyl_core as mc  # noqa: E402
+from drive_timing import TIMED_KEYS, timed_drive  # noqa: E402
 
 R = importlib.import_module("manyl_core.render")
+DRIVE = R.drive   # the loop each run wraps (timed_drive), never a previous run's wrapper
 PARTS = ("fill_rays", "visibility", "embree", "submit")
-
-
-def timed_drive(parts: dict, drive=R.drive):
-    """render.drive itself with a clock around each call of the protocol (same rays, same
-    order): the client and the visibility function are wrapped, the loop is drive's own."""
-    class Timed:
-        def __init__(self, client):
-            self.client = client
-
-        def fill_rays(self, o, d, tm):
-            t0 = time.perf_counter()
-            n = self.client.fill_rays(o, d, tm)
-            parts["fill_rays"] += time.perf_counter() - t0
-            if n:
-                parts["batches"] += 1
-                parts["rays"] += n
-            return n
-
-        def submit(self, visible):
-            t0 = time.perf_counter()
-            self.client.submit(visible)
-            parts["submit"] += time.perf_counter() - t0
-
-    def timed(client, visibility, stop=None, capacity=R.RAY_BATCH):
-        inside = getattr(visibility, "__self__", None)
-
-        def visible(o, d, tm):
-            t0 = time.perf_counter()
-            before = inside.seconds if inside is not None else 0.0
-            out = visibility(o, d, tm)
-            parts["visibility"] += time.perf_counter() - t0
-            parts["embree"] += (inside.seconds - before) if inside is not None else 0.0
-            return out
-
-        t_start = time.perf_counter()
-        try:
-            return drive(Timed(client), visible, stop, capacity)
-        finally:
-            parts["drive"] += time.perf_counter() - t_start
-    return timed
 
 
 def main() -> None:
@@ -91,8 +53,8 @@ def main() -> None:
     settings = mc.RenderSettings(method=a.method, indirect=False, threads=a.threads, error_pixels=0)
     runs = []
     for _ in range(a.repeats):
-        parts = dict.fromkeys(PARTS + ("drive", "batches", "rays"), 0.0)
-        R.drive = timed_drive(parts)
+        parts = dict.fromkeys(TIMED_KEYS, 0.0)
+        R.drive = timed_drive(parts, DRIVE)
         renderer = R.Renderer(core, settings)
         t0 = time.perf_counter()
         out = renderer.run()

@@ -64,25 +64,9 @@ def worker(case: str, resolution: int) -> dict:
     scene = make_scene(scene_name, resolution)
     rules = {"error_rule": rule} if method == "lightcuts" else {"mdlc_error_rule": rule}
     settings = mc.RenderSettings(method=method, threads=1, error_pixels=0, **rules)
-    parts = {"core": 0.0}
-    drive = R.drive
-
-    class Timed:
-        def __init__(self, client):
-            self.client = client
-
-        def fill_rays(self, o, d, tm):
-            t0 = time.thread_time()
-            n = self.client.fill_rays(o, d, tm)
-            parts["core"] += time.thread_time() - t0
-            return n
-
-        def submit(self, visible):
-            t0 = time.thread_time()
-            self.client.submit(visible)
-            parts["core"] += time.thread_time() - t0
-
-    R.drive = lambda client, visibility, stop=None, capacity=R.RAY_BATCH: drive(Timed(client), visibility, stop, capacity)
+    from drive_timing import TIMED_KEYS, timed_drive   # after this worker's manyl_core (no bpy)
+    parts = dict.fromkeys(TIMED_KEYS, 0.0)
+    R.drive = timed_drive(parts, R.drive, clock=time.thread_time)
     renderer = R.Renderer(scene, settings)
     out = renderer.run()
     t = out.stats["times_s"]
@@ -90,7 +74,7 @@ def worker(case: str, resolution: int) -> dict:
     for name in sorted(out.passes):
         digest.update(name.encode())
         digest.update(np.ascontiguousarray(out.passes[name]).tobytes())
-    return {"core_s": parts["core"], "shade_s": t["shade"], "shade_rays_s": t["shade_rays"],
+    return {"core_s": parts["fill_rays"] + parts["submit"], "shade_s": t["shade"], "shade_rays_s": t["shade_rays"],
             "shadow_rays": out.stats["shadow_rays"], "hash": digest.hexdigest()[:16]}
 
 
