@@ -262,7 +262,7 @@ LightBounds LightBounds::union_of(const LightBounds &a, const LightBounds &b) {
 
 Emitters Emitters::merge(const Emitters &a, const Emitters &b) {
     return {std::max(a.radius_max, b.radius_max), std::max(a.disc_cap, b.disc_cap), a.points || b.points,
-            std::max(a.emission_max, b.emission_max), a.unspread || b.unspread,
+            a.spots || b.spots, std::max(a.emission_max, b.emission_max), a.unspread || b.unspread,
             std::max(a.spread_tan_max, b.spread_tan_max), std::max(a.spread_norm_max, b.spread_norm_max)};
 }
 
@@ -282,6 +282,7 @@ float spread_bound(const Emitters &e, float cos_emit) {
 
 Emitters leaf_emitters(const PointLights &lights, size_t i) {
     Emitters e;
+    if (lights.kind[i] == kOmni) e.spots = !lights.cone_cos.empty() && lights.cone_cos[i] >= -1.f;
     if (lights.kind[i] != kOriented) return e;
     const float r = lights.footprint.empty() ? 0.f : footprint_radius(lights.footprint[i]);
     if (r > 0.f) {

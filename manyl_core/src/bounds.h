@@ -51,6 +51,7 @@ struct Emitters {
     float radius_max = 0.f;    ///< largest footprint radius: the box is grown by it
     float disc_cap = 0.f;      ///< 1/a² of the smallest footprint, the largest |V| of its disc; 0: no disc
     bool points = true;        ///< holds a light without footprint (cos/d², clamped by ShadingOptions)
+    bool spots = false;        ///< omni lights: holds a spot light (its normals cone is full otherwise)
     float emission_max = 1.f;  ///< largest emission factor (a BSDF VPL's emission_max; 1: cosine emitter)
     bool unspread = true;      ///< holds a light without spread (its profile factor is 1)
     float spread_tan_max = 0.f;   ///< largest tan a of its spread lights (0: none)

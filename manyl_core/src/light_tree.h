@@ -103,6 +103,16 @@ Frontier make_frontier(const LightTree &tree, uint32_t node, uint32_t depth);
 /// The Frontier of `node` at `depth`: the tree's table at Frontier::kDepth, else made in `scratch`.
 inline const Frontier &frontier_at(const LightTree &tree, uint32_t node, uint32_t depth, Frontier *scratch) {
     if (depth == Frontier::kDepth) return tree.frontiers[node];
+    if (depth == 0) {  // the node itself (the pixel rule's every cluster: inline, no copy)
+        const LightNode &n = tree.nodes[node];
+        scratch->count = 1;
+        scratch->rep[0] = n.rep;
+        scratch->direct[0] = n.intensity_direct;
+        scratch->indirect[0] = n.intensity_indirect;
+        scratch->leaf_mask = n.leaf() ? 1u : 0u;
+        scratch->inexact = n.leaf() ? Vec3{} : n.intensity();
+        return *scratch;
+    }
     *scratch = make_frontier(tree, node, depth);
     return *scratch;
 }

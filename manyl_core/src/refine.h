@@ -72,15 +72,80 @@ inline double uniform01(uint64_t seed, uint64_t point, uint64_t draw) {
 /// estimate stays in [0, bound] and σ ≤ bound / 2 holds, while lights near the point, whose
 /// bounds are large, are drawn more often than by intensity alone (cf. Yuksel 2019, sec. 4,
 /// and Conty Estevez & Kulla 2018's light-tree importance).
+///
+/// Two bounds a level were most of the pixel rule's time, and far from the point they say
+/// little: lights of a node seen from many times its size differ in value by little but their
+/// intensity and distance. So from a node seen from kFarDraw × its box's diagonal (far_for_draw)
+/// the descent goes by each child's luminance × a cheap bound of the receiver's cosθ / d²
+/// (far_importance: no material lobe, no emitter cosine), and from kVeryFar times as far a leaf
+/// is drawn ∝ luminance at once (sample_leaf). Both keep every light that counts with some
+/// probability (unbiased); light value × weight stays within the node's bound but for the
+/// factors the draw no longer weighs.
+/// Measured against drawing by bounds all the way (`python3 build.py bench error --seeds 4
+/// --mrcs ""` for the error, `bench refine --baseline` for the C++ time, pixel rule): Cornell
+/// box, 100k lights, mean relative error 0.44 → 0.47 %, C++ time 1.98× less; local lights
+/// 0.64 → 0.66 %, 1.23× less. Drawing by luminance from kFarDraw on was 0.70 % on the local
+/// lights; kFarDraw 4: 0.46 / 0.65 %, 1.85× / 1.34× less.
+constexpr float kFarDraw = 2.f;
+constexpr float kVeryFar = 4.f;
+/// … only for lights whose values the distance decides: omni lights that are not spots, and
+/// cosine emitters (no BSDF VPL lobe, no narrow spread) whose normals lie within this cone.
+constexpr float kFarDrawCone = 0.5f;
+/// … and at a glossy point of GGX α below this, from kFarDraw × this / α diagonals (its lobe
+/// is about α wide).
+constexpr float kFarDrawAlpha = 0.5f;
+
+/// Whether `nd` is seen from `bp` from at least `times` × kFarDraw × its box's diagonal, for
+/// lights and a material whose values the distance decides (above).
+inline bool far_for_draw(const BoundPoint &bp, LightKind kind, const LightNode &nd, float times = 1.f) {
+    if (kind == kDirectional) return false;
+    if (kind == kOriented) {
+        const Emitters &e = nd.emitters;
+        if (!(nd.normals.theta <= kFarDrawCone) || e.emission_max > 1.f || e.spread_tan_max > 0.f) return false;
+    } else if (nd.emitters.spots) {
+        return false;
+    }
+    const Vec3 d = vmax(vmax(nd.box.lo - bp.sp.p, bp.sp.p - nd.box.hi), Vec3{0.f, 0.f, 0.f});
+    float k = kFarDraw * times;
+    if (bp.sp.bsdf.glossy && bp.sp.bsdf.alpha < kFarDrawAlpha) k *= kFarDrawAlpha / std::max(bp.sp.bsdf.alpha, 1e-3f);
+    return length_squared(d) >= k * k * nd.box.diagonal_squared();
+}
+
+/// A far node's importance (sample_by_bound): its luminance × a bound of cosθ / d² over its box
+/// at the point (the largest n·(x − p) over the box, the centre's plus its half extent along n,
+/// over the smallest distance³). It is > 0 wherever a light of the node can light the point
+/// (the material is 0 below the shading surface: shading.h), so the draw keeps every light
+/// that counts.
+inline double far_importance(const BoundPoint &bp, const LightNode &nd) {
+    const Vec3 n = bp.sp.n, c = (nd.box.lo + nd.box.hi) * 0.5f - bp.sp.p, h = (nd.box.hi - nd.box.lo) * 0.5f;
+    const float above = dot(n, c) + std::abs(n.x) * h.x + std::abs(n.y) * h.y + std::abs(n.z) * h.z;
+    const Vec3 d = vmax(vmax(nd.box.lo - bp.sp.p, bp.sp.p - nd.box.hi), Vec3{0.f, 0.f, 0.f});
+    const double d2 = std::max(double(length_squared(d)), 1e-30);
+    const double cos_d = std::max(double(above), 0.0) + 1e-6 * std::sqrt(d2);  // rounding: never 0 where it counts
+    return luminance(nd.intensity()) * cos_d / (d2 * std::sqrt(d2));
+}
+
 inline uint32_t sample_by_bound(const BoundPoint &bp, const LightTree &t, uint32_t node, double u,
                                 const ShadingOptions &options, double *weight) {
     double w = 1.0;
+    bool far = false;
     while (!t.nodes[node].leaf()) {
         const LightNode &nd = t.nodes[node];
+        far = far || far_for_draw(bp, t.kind, nd);
+        if (far && far_for_draw(bp, t.kind, nd, kVeryFar)) {
+            double wl = 0.0;
+            const uint32_t leaf = sample_leaf(t, node, u, &wl);
+            *weight = w * wl;
+            return leaf;
+        }
         double b[2];
         for (int k = 0; k < 2; ++k) {
             const LightNode &ch = t.nodes[size_t(nd.child[k])];
-            b[k] = bound_luminance(ch.error_bound(bp, t.kind, options));
+            if (far) {
+                b[k] = far_importance(bp, ch);
+            } else {
+                b[k] = bound_luminance(ch.error_bound(bp, t.kind, options));
+            }
         }
         const double total = b[0] + b[1];
         if (!(total > 0.0) || !std::isfinite(total)) {

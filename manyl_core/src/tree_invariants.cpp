@@ -26,10 +26,10 @@ bool cone_contains(const Cone &outer, const Cone &inner) {
 }
 
 // What bounds the inner emitters bounds them in the outer: larger radii, caps, emission and
-// spreads, and a kind of light (points, unspread) held where the inner holds it.
+// spreads, and a kind of light (points, spots, unspread) held where the inner holds it.
 bool emitters_contain(const Emitters &outer, const Emitters &inner) {
     return outer.radius_max >= inner.radius_max && outer.disc_cap >= inner.disc_cap &&
-           (outer.points || !inner.points) && outer.emission_max >= inner.emission_max &&
+           (outer.points || !inner.points) && (outer.spots || !inner.spots) && outer.emission_max >= inner.emission_max &&
            (outer.unspread || !inner.unspread) && outer.spread_tan_max >= inner.spread_tan_max &&
            outer.spread_norm_max >= inner.spread_norm_max;
 }

@@ -280,10 +280,11 @@ def test09_the_pixel_rule_is_unbiased(rng):
     each image quadrant's luminance matches exhaustive (z-test, stats.z_test), and the same
     test rejects the estimates scaled by 1.005 (a 0.5 % bias), so it has the power to see one;
     the 16 seeds' mean image is within 0.1 % of exhaustive. With one fresh light per cluster
-    (the default) that mean's standard error is ~0.06 % here: seeds 0–15 / 16–31 / 32–47 /
-    48–63 read +0.024 / −0.100 / +0.054 / +0.022 % (64 seeds: +0.000 %), so the 0.1 % check
-    has little margin; the per-seed images' means are bimodal (±0.15 %: a bright cluster's
-    draw), which at 32² failed the z-test for seeds 0–15 (+0.095 %, 13 of 16 positive)."""
+    (the default) that mean's standard error is ~0.065 % here: seeds 0–15 / 16–31 / 32–47 /
+    48–63 read +0.010 / −0.144 / +0.063 / +0.012 % (64 seeds: −0.015 %; the scaled estimates'
+    z 5.6 / 7.1 / 5.5 / 8.2 against the threshold 4.8), so the 0.1 % check has little margin;
+    the per-seed images' means are skewed (a bright cluster's rare draw): at 32² seeds 0–15 read
+    +0.097 % with a standard error of 0.021 % (64 seeds: +0.036 %)."""
     from stats import luminance, z_test
     side = 16
     scene = cornell_box(side, side, light=None)
