@@ -57,12 +57,12 @@ void bind_methods(nb::module_ &m) {
                   [](Lightcuts *self, const LightForest &f, const GatherPoints &g, const Materials &mt,
                      const ShadingOptions &o, float threshold, uint32_t max_cut, uint32_t estimate_depth,
                      uint32_t steps_per_round, uint32_t active_points, const std::string &error_rule,
-                     float error_z, uint64_t seed, std::optional<Array1<int64_t>> groups, int32_t member_depth,
-                     uint32_t traced_cut) {
+                     float error_z, uint64_t seed, std::optional<Array1<int64_t>> groups, bool share_groups,
+                     int32_t member_depth, uint32_t traced_cut) {
                       new (self) Lightcuts(f, g, mt, o, {threshold, max_cut, estimate_depth, steps_per_round,
                                                          active_points, parse_error_rule(error_rule), error_z, seed,
                                                          member_depth, traced_cut},
-                                           to_vector(groups).value_or(std::vector<int64_t>{}));
+                                           to_vector(groups).value_or(std::vector<int64_t>{}), share_groups);
                   },
                   nb::arg("forest"), nb::arg("gather"), nb::arg("materials"), nb::arg("options"),
                   nb::arg("threshold") = 0.02f, nb::arg("max_cut") = 1000,
@@ -70,18 +70,13 @@ void bind_methods(nb::module_ &m) {
                   nb::arg("steps_per_round") = LightcutsSettings{}.steps_per_round,
                   nb::arg("active_points") = LightcutsSettings{}.active_points,
                   nb::arg("error_rule") = "cluster", nb::arg("error_z") = LightcutsSettings{}.error_z,
-                  nb::arg("seed") = 0, nb::arg("groups") = nb::none(),
+                  nb::arg("seed") = 0, nb::arg("groups") = nb::none(), nb::arg("share_groups") = true,
                   nb::arg("member_depth") = LightcutsSettings{}.member_depth,
                   nb::arg("traced_cut") = LightcutsSettings{}.traced_cut, nb::keep_alive<1, 2>());
     bind_method(lightcuts);
     lightcuts
         .def_prop_ro("cut_size", [](const Lightcuts &s) { return copied_array<float>(s.cut_size()); },
                      nb::rv_policy::automatic, D(Lightcuts, cut_size))
-        .def("set_keys",
-             [](Lightcuts &s, nb::ndarray<const uint64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> keys) {
-                 s.set_keys(std::vector<uint64_t>(keys.data(), keys.data() + keys.shape(0)));
-             },
-             nb::arg("keys"), "Pixel rule: each gather point's stream of fresh draws (default: its index).")
         .def_prop_ro("rounds", &Lightcuts::rounds, D(Lightcuts, rounds))
         .def_prop_ro("cuts", &Lightcuts::cuts, D(Lightcuts, cuts))
         .def_prop_ro("cut_estimate", [](const Lightcuts &s) { return copied_array<float>(s.cut_estimate()); },

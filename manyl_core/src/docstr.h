@@ -54,8 +54,8 @@ constexpr const char *doc_LightForest_check_invariants =
 constexpr const char *doc_LightForest_dropped_zero = "Lights left out for zero intensity.";
 constexpr const char *doc_debug_checks = "True in a build with MANYL_DEBUG_CHECKS (check.h).";
 constexpr const char *doc_Lightcuts =
-    "Lightcuts cut selection for a set of gather points (groups: a key per point; the points of a "
-    "key share one cut, pixel rule only).";
+    "Lightcuts cut selection for a set of gather points (groups: a key per point, the pixel rule's "
+    "draws keyed by (key, rank); share_groups: the points of a key share one cut, pixel rule only).";
 constexpr const char *doc_Lightcuts_cuts = "How many cuts were chosen (groups, or gather points).";
 constexpr const char *doc_Lightcuts_cut_size = "Size of each gather point's final cut.";
 constexpr const char *doc_Lightcuts_rounds = "Refinement rounds (fill/submit pairs).";

@@ -15,7 +15,8 @@ ErrorRule parse_error_rule(const std::string &name) {
 }
 
 Lightcuts::Lightcuts(const LightForest &forest, const GatherPoints &gather, const Materials &materials,
-                     const ShadingOptions &options, LightcutsSettings settings, const std::vector<int64_t> &groups)
+                     const ShadingOptions &options, LightcutsSettings settings, const std::vector<int64_t> &groups,
+                     bool share_groups)
     : RefineEngine({settings.relative_threshold, settings.max_cut, settings.steps_per_round, settings.active_points,
                     settings.error_rule, settings.error_z}),
       forest_(forest), materials_(materials), options_(options), settings_(settings), result_(gather.size()) {
@@ -44,18 +45,22 @@ Lightcuts::Lightcuts(const LightForest &forest, const GatherPoints &gather, cons
     if (!groups.empty() && groups.size() != m)
         throw std::invalid_argument("Lightcuts: groups has " + std::to_string(groups.size()) + " entries for " +
                                     std::to_string(m) + " gather points");
-    if (!groups.empty() && settings.error_rule != ErrorRule::kPixel)
-        throw std::invalid_argument("Lightcuts: groups (a shared cut) needs error_rule 'pixel'");
-    // The cuts: one per group, its members in gather order (the first is the leader), ordered by
-    // leader; without groups, one per gather point. A member's draws are keyed by (its group's
-    // key, its rank), which a tile, a region and the tile size do not change.
+    if (!groups.empty() && share_groups && settings.error_rule != ErrorRule::kPixel)
+        throw std::invalid_argument("Lightcuts: a shared cut (groups, share_groups) needs error_rule 'pixel'");
+    // The draws' streams: a point's is keyed by (its group's key, its rank in the group in gather
+    // order), which a tile, a region and the tile size do not change; without groups, its index.
+    // The cuts: shared, one per group, its members in gather order (the first is the leader),
+    // ordered by leader; else one per gather point.
+    const bool shared = !groups.empty() && share_groups;
     stream_.resize(m);
-    if (groups.empty()) {
+    for (size_t g = 0; g < m; ++g) stream_[g] = g;
+    if (!shared) {
         group_begin_.resize(m + 1);
         members_.resize(m);
         for (size_t g = 0; g <= m; ++g) group_begin_[g] = uint32_t(g);
-        for (size_t g = 0; g < m; ++g) members_[g] = uint32_t(g), stream_[g] = g;
-    } else {
+        for (size_t g = 0; g < m; ++g) members_[g] = uint32_t(g);
+    }
+    if (!groups.empty()) {
         std::vector<uint32_t> order(m);
         for (size_t g = 0; g < m; ++g) order[g] = uint32_t(g);
         std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return groups[a] < groups[b]; });
@@ -63,16 +68,20 @@ Lightcuts::Lightcuts(const LightForest &forest, const GatherPoints &gather, cons
         for (size_t i = 0; i < m; ++i)
             if (i == 0 || groups[order[i]] != groups[order[i - 1]]) runs.push_back({order[i], uint32_t(i)});
         std::sort(runs.begin(), runs.end());
-        group_begin_.reserve(runs.size() + 1);
-        members_.reserve(m);
+        if (shared) {
+            group_begin_.reserve(runs.size() + 1);
+            members_.reserve(m);
+        }
         for (const auto &run : runs) {
-            group_begin_.push_back(uint32_t(members_.size()));
+            if (shared) group_begin_.push_back(uint32_t(members_.size()));
             const int64_t key = groups[run.first];
             for (size_t i = run.second; i < m && groups[order[i]] == key; ++i) {
                 stream_[order[i]] = splitmix64_mix(uint64_t(key)) + (i - run.second);
-                members_.push_back(order[i]);
+                if (shared) members_.push_back(order[i]);
             }
         }
+    }
+    if (shared) {
         group_begin_.push_back(uint32_t(m));
         member_bp_.resize(m);
         for (size_t g = 0; g < m; ++g) member_bp_[g] = make_bound_point(make_shading_point(gather, materials, g));
@@ -87,7 +96,7 @@ Lightcuts::Lightcuts(const LightForest &forest, const GatherPoints &gather, cons
     // (and at least one cluster's evaluation, pixel rule).
     // (and a shared cut's member, at most kMaxPieces pieces of a cluster).
     set_min_capacity(std::max({size_t(kLightKinds) << settings.estimate_depth, size_t(kMaxFrontier),
-                               groups.empty() ? size_t(0) : size_t(kMaxPieces * kMaxFrontier)}),
+                               !shared ? size_t(0) : size_t(kMaxPieces * kMaxFrontier)}),
                      "Lightcuts");
     cut_size_.assign(m, 0);
     cut_estimate_.assign(m, 0.f);
@@ -102,15 +111,6 @@ uint32_t Lightcuts::member_depth(uint32_t members) const {
     uint32_t halvings = 0;  // ⌊log2 members⌋, at most estimate_depth
     while (halvings < settings_.estimate_depth && (members >> (halvings + 1)) > 0) ++halvings;
     return settings_.estimate_depth - halvings;
-}
-
-void Lightcuts::set_keys(std::vector<uint64_t> keys) {
-    if (keys.size() != stream_.size())
-        throw std::invalid_argument("Lightcuts.set_keys: expected " + std::to_string(stream_.size()) +
-                                    " keys (one per gather point), got " + std::to_string(keys.size()));
-    if (!member_bp_.empty())
-        throw std::invalid_argument("Lightcuts.set_keys: a shared cut keys its draws by its groups");
-    stream_ = std::move(keys);
 }
 
 const Frontier &Lightcuts::frontier(const LightTree &t, uint32_t node, Frontier *scratch) const {

@@ -100,14 +100,15 @@ static_assert(sizeof(LightcutsCluster) == 64, "a cluster is one cache line");
 
 class Lightcuts final : public RefineEngine<Lightcuts, LightcutsCluster, LightcutsPoint> {
 public:
-    /// `groups` (pixel rule only): a key per gather point; the points of one key share a cut
-    /// (the header), the first of them chooses it. Empty: every point has its own cut.
+    /// `groups`: a key per gather point (a pixel, or a specular path). The pixel rule draws a
+    /// point's fresh representatives from the stream of (its key, its rank among its key's points
+    /// in gather order), so that a point draws the same lights whatever tile it is shaded in
+    /// (empty: the stream of its index). `share_groups` (pixel rule only): the points of one key
+    /// share a cut (the header), the first of them chooses it; else every point has its own.
     Lightcuts(const LightForest &forest, const GatherPoints &gather, const Materials &materials,
-              const ShadingOptions &options, LightcutsSettings settings, const std::vector<int64_t> &groups = {});
+              const ShadingOptions &options, LightcutsSettings settings, const std::vector<int64_t> &groups = {},
+              bool share_groups = true);
     const MethodResult &result() const { return result_; }
-    /// Pixel rule: gather point g's fresh representatives are drawn from stream keys[g] (default g),
-    /// so that a point draws the same lights whatever tile it is shaded in.
-    void set_keys(std::vector<uint64_t> keys);
     /// Nodes in each gather point's final cut (0 until the point is finished).
     const std::vector<uint32_t> &cut_size() const { return cut_size_; }
     /// Per gather point, the luminance of the first stage's estimate when its cut stopped.

@@ -118,6 +118,9 @@ def test04_bad_input_is_named(rng):
         mc._core.Lightcuts(*args, error_rule="pixel", groups=np.zeros(3, np.int64))
     with pytest.raises(ValueError, match="needs error_rule 'pixel'"):
         mc._core.Lightcuts(*args, error_rule="cluster", groups=np.asarray(gather.pixel, np.int64))
+    # Groups that only key the draws (a cut per point) are any rule's.
+    assert mc._core.Lightcuts(*args, error_rule="cluster", groups=np.asarray(gather.pixel, np.int64),
+                              share_groups=False).cuts == len(gather.pixel)
     with pytest.raises(ValueError, match="member_depth"):
         mc._core.Lightcuts(*args, error_rule="pixel", groups=np.asarray(gather.pixel, np.int64), member_depth=3)
     with pytest.raises(ValueError, match="share_depth"):

@@ -79,26 +79,22 @@ class LightcutsMethod(Method):
             "dropped_zero_intensity": forest.dropped_zero,
         }
 
-    def client(self, ctx, gather, tile_seed: int = 0, groups=None):
+    def client(self, ctx, gather, tile_seed: int = 0, groups=None, share: bool = False):
         depth, z = ctx.settings.rule_settings("lightcuts")
         return _core.Lightcuts(ctx.prepared["forest"], gather, ctx.materials, ctx.options,
                                threshold=ctx.settings.threshold, max_cut=ctx.settings.max_cut,
                                estimate_depth=depth, error_rule=ctx.settings.error_rule,
                                error_z=z, seed=mix_seed(ctx.settings.seed, tile_seed),
-                               groups=groups, member_depth=ctx.settings.share_depth)
+                               groups=groups, share_groups=share, member_depth=ctx.settings.share_depth)
 
     def client_for(self, ctx, buffer, gather):
-        if ctx.settings.shares_cut():
-            # A pixel's camera samples share one cut (lightcuts.h), grouped as mdlc's gather tree
-            # (a specular path's entry alone); its draws are keyed by pixel: the same for any tiling.
-            groups = np.ascontiguousarray(buffer.groups(ctx.image_size[0] * ctx.image_size[1]), np.int64)
-            return self.client(ctx, gather, 0, groups)
-        # The pixel rule's fresh representatives: each entry's stream is keyed by its place in
-        # the image (entry_keys), so the image does not depend on the tiles.
-        client = self.client(ctx, gather)
-        if len(buffer.pixel):
-            client.set_keys(entry_keys(buffer, ctx.image_size[0] * ctx.image_size[1]))
-        return client
+        # The pixel rule's fresh representatives are keyed by each entry's group (its pixel, or
+        # its specular path's id: GatherBuffer.groups) and rank in it (lightcuts.h), so the image
+        # does not depend on the tiles. With share_cut, a pixel's camera samples share one cut,
+        # grouped as mdlc's gather tree (a specular path's entry alone).
+        groups = np.ascontiguousarray(buffer.groups(ctx.image_size[0] * ctx.image_size[1]), np.int64) \
+            if len(buffer.pixel) else None
+        return self.client(ctx, gather, 0, groups, share=ctx.settings.shares_cut())
 
     def extra(self, client):
         return {"Cut Size": client.cut_size}
@@ -135,19 +131,6 @@ class MdlcMethod(LightcutsMethod):
 
     def finish(self, ctx, client):
         accumulate_cut_stats(ctx, "mdlc", "pixels", client.pixel_cut_size, client)
-
-
-def entry_keys(buffer, pixel_count: int) -> np.ndarray:
-    """A key per gather entry that is unique in the image and the same whatever tile holds it:
-    its group (GatherBuffer.groups: the pixel, or its specular path's id) × 2²⁰ + how many entries
-    of that group come before it in the buffer (a pixel's entries stay together and in order)."""
-    group = buffer.groups(pixel_count).astype(np.int64)
-    order = np.argsort(group, kind="stable")
-    sorted_group = group[order]
-    starts = np.flatnonzero(np.r_[True, sorted_group[1:] != sorted_group[:-1]])
-    rank = np.empty(len(group), np.int64)
-    rank[order] = np.arange(len(group)) - np.repeat(starts, np.diff(np.r_[starts, len(group)]))
-    return np.ascontiguousarray((group.astype(np.uint64) << np.uint64(20)) + rank.astype(np.uint64))
 
 
 def mix_seed(seed: int, stream: int) -> int:
