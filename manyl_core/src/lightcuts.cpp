@@ -286,6 +286,7 @@ void Lightcuts::evaluate(uint32_t k, RayBatch &rays, size_t capacity) {
     const double limit = size == 0 ? 0.0 : std::max(2.0 * double(pt.heap.front().bound),
         double(settings_.relative_threshold) * std::max(pt.estimate, 0.0) /
             (double(settings_.error_z) * std::sqrt(double(size))));
+    if (members == 1 && settings_.estimate_depth == 0) return evaluate_one(k, rays, capacity);
     for (; pt.fresh_next < uint64_t(members) * size; ++pt.fresh_next) {
         const uint32_t rank = uint32_t(pt.fresh_next / size), h = uint32_t(pt.fresh_next % size);
         if (rays.n + (rank == 0 ? kMaxFrontier : kMaxPieces * kMaxFrontier) > capacity) return;  // the rest next round
@@ -294,6 +295,45 @@ void Lightcuts::evaluate(uint32_t k, RayBatch &rays, size_t capacity) {
         if (rank == 0 && !c.reaches) continue;  // a leaf (finish() adds it) or no light that reaches the point
         evaluate_at(g, rank == 0 ? pt.bp : member_bp_[g], c, depth, h, rank, members, stream_[members_[first]],
                     limit, rays);
+    }
+    finish(k);
+}
+
+// evaluate() for a cut of its own point with one light per cluster (estimate_depth 0, the
+// default): evaluate_at's draws, bit for bit, in chunks: a chunk's lights are drawn first and
+// their nodes and records loaded while the next are drawn, then evaluated. A drawn light is a
+// random place in the tree's arrays, and waiting for it was the largest part of add_light.
+void Lightcuts::evaluate_one(uint32_t k, RayBatch &rays, size_t capacity) {
+    constexpr uint32_t kChunk = 8;
+    Point &pt = cuts_[k];
+    const uint32_t g = members_[group_begin_[k]];
+    const uint32_t size = uint32_t(pt.heap.size());
+    while (pt.fresh_next < size) {
+        if (rays.n + kChunk > capacity) return;  // at most a ray a draw; the rest next round
+        uint32_t leaf[kChunk], slot[kChunk], n = 0;
+        double weight[kChunk];
+        for (; pt.fresh_next < size && n < kChunk; ++pt.fresh_next) {
+            const uint32_t h = pt.fresh_next;
+            const Cluster &c = pt.clusters[pt.heap[h].slot];
+            if (!c.reaches) continue;  // a leaf (finish() adds it) or no light that reaches the point
+            const LightTree &t = forest_.trees[c.tree];
+            const double u = std::min(std::max(uniform01(settings_.seed, stream_[g], 4ull * h), 0.0),
+                                      std::nextafter(1.0, 0.0));
+            double w = 1.0;
+            const uint32_t l = sample_by_bound(pt.bp, t, c.node, u, options_, &w);
+            if (!(w > 0.0)) continue;
+            prefetch_lines(t.nodes[l]);
+            prefetch_lines(t.lights[l]);
+            leaf[n] = l, slot[n] = pt.heap[h].slot, weight[n] = w;
+            ++n;
+        }
+        for (uint32_t i = 0; i < n; ++i) {
+            const Cluster &c = pt.clusters[slot[i]];
+            const LightTree &t = forest_.trees[c.tree];
+            Frontier scratch;
+            const Frontier *chosen = !c.untraced ? &frontier(t, c.node, &scratch) : nullptr;
+            add_light(g, pt.bp, t, leaf[i], weight[i], chosen, chosen ? c.unit : nullptr, rays);
+        }
     }
     finish(k);
 }

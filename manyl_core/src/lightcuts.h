@@ -142,6 +142,9 @@ private:
     /// Pixel rule, second stage: rays for fresh representatives of the chosen cut's frontier
     /// nodes that are not leaves; finishes the point once all are out.
     void evaluate(uint32_t k, RayBatch &rays, size_t capacity);
+    /// evaluate() of a cut of one point at estimate_depth 0: its draws in chunks, each chunk's
+    /// lights loaded before they are evaluated.
+    void evaluate_one(uint32_t k, RayBatch &rays, size_t capacity);
     /// Fresh representatives of cluster `c` of the chosen cut at gather point g (bound point
     /// bp), member `rank` of `members`: one light per node of its frontier at `depth`, keyed by
     /// (g's stream, draw), stratified over the members (group_stream); rank 0, the leader,
