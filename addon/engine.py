@@ -63,7 +63,7 @@ from . import export, viewport  # noqa: E402
 
 METHOD_NAMES = {"AUTO": "auto", "LIGHTCUTS": "lightcuts", "MDLC": "mdlc", "MRCS": "mrcs",
                 "EXHAUSTIVE": "exhaustive"}
-ERROR_RULE_NAMES = {"AUTO": "auto", "PIXEL": "pixel", "CLUSTER": "cluster"}
+ERROR_RULE_NAMES = {"PIXEL": "pixel", "CLUSTER": "cluster"}
 
 #: Statistics of the last render in this process (for headless callers and tests).
 LAST_STATS: dict = {}

@@ -30,9 +30,8 @@ def parse_args(argv):
     p.add_argument("--stats", help="also write the statistics as JSON here")
     p.add_argument("--threshold", type=float, help="lightcuts error threshold, a fraction (0.02 = 2 %%)")
     p.add_argument("--max-cut", type=int, help="lightcuts largest cut")
-    p.add_argument("--error-rule", choices=("auto", "pixel", "cluster"),
-                   help="lightcuts stop test: every cluster's error (Walter 2005) or the pixel's total; "
-                        "auto (the default): cluster below 16 samples per pixel, pixel from 16")
+    p.add_argument("--error-rule", choices=("pixel", "cluster"),
+                   help="lightcuts stop test: every cluster's error (Walter 2005, the default) or the pixel's total")
     p.add_argument("--mdlc-error-rule", choices=("pixel", "cluster"),
                    help="mdlc stop test: the pixel's total error (the default) or every pair's (Walter 2006)")
     p.add_argument("--rows", type=int, help="MRCS sampled rows")

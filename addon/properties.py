@@ -16,10 +16,6 @@ ERROR_RULE_ITEMS = [
                        "threshold, then evaluate the cut with fresh lights: unbiased", 0),
     ("CLUSTER", "Cluster", "Walter 2005: refine until every cluster's error bound is below the threshold", 1),
 ]
-LIGHTCUTS_RULE_ITEMS = [
-    ("AUTO", "Auto", "Cluster below 16 samples per pixel (the least time for its error), Pixel from 16 "
-                     "(its error goes on falling with the samples)", 2),
-] + ERROR_RULE_ITEMS
 
 
 class ManylightsSettings(bpy.types.PropertyGroup):
@@ -31,10 +27,9 @@ class ManylightsSettings(bpy.types.PropertyGroup):
         description="Lightcuts refines a cut until its error (the pixel's, or every cluster's: Error "
                     "Rule) is below this fraction of the pixel's estimate. Lower is more accurate and slower; 2% is "
                     "below what the eye notices (Weber's law)")
-    error_rule: EnumProperty(name="Error Rule", items=LIGHTCUTS_RULE_ITEMS, default="AUTO",
+    error_rule: EnumProperty(name="Error Rule", items=ERROR_RULE_ITEMS, default="CLUSTER",
                              description="Lightcuts: what the threshold bounds (every cluster's "
-                                         "error, Walter 2005; or the pixel's total error); Auto: "
-                                         "the cluster rule below 16 samples per pixel, the pixel rule from 16")
+                                         "error, Walter 2005; or the pixel's total error)")
     mdlc_error_rule: EnumProperty(name="Mdlc Error Rule", items=ERROR_RULE_ITEMS, default="PIXEL",
                                   description="Multidimensional lightcuts: what the threshold bounds "
                                               "(the pixel rule's error falls with the samples per pixel; "

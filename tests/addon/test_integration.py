@@ -138,9 +138,7 @@ def test02_panel_properties_round_trip_and_draw(scene, tmp_path):
     assert ids == {"AUTO": 0, "LIGHTCUTS": 1, "MDLC": 2, "MRCS": 3, "EXHAUSTIVE": 4}, \
         "enum indices are stored in .blend files and must never change"
     assert {item[0]: item[3] for item in properties.ERROR_RULE_ITEMS} == {"PIXEL": 0, "CLUSTER": 1}
-    assert {item[0]: item[3] for item in properties.LIGHTCUTS_RULE_ITEMS} == {"AUTO": 2, "PIXEL": 0, "CLUSTER": 1}
     s = scene.manyl
-    assert (s.error_rule, s.mdlc_error_rule) == ("AUTO", "PIXEL")
     assert (s.threshold, s.max_cut, s.rows, s.columns) == (2.0, 1000, 300, 900)
     values = dict(method="MRCS", threshold=3.5, error_rule="PIXEL", mdlc_error_rule="CLUSTER", share_cut=True, max_cut=77, rows=123, columns=456, light_budget=789,
                   indirect=True, vpls=4321, bounces=3, clamp=12.5, spp=4, seed=99)

@@ -346,28 +346,3 @@ def test11_a_measured_error_above_the_threshold_is_reported():
     assert "exceeds the threshold (2 %)" in capped.stats["error_warning"]
     default = mc.render(scene, mc.RenderSettings(method="lightcuts", light_budget=3000))
     assert default.stats["measured_error"]["mean_rel_err"] < 0.02 and "error_warning" not in default.stats
-
-
-def test11_the_default_rule_is_cluster_at_few_samples_and_pixel_at_many():
-    """RenderSettings.error_rule "auto" (the default): Walter's rule below AUTO_PIXEL_SPP samples
-    per pixel, where it takes the least time for its error, and the pixel rule from there, where
-    only its fresh draws make the error go on falling with the samples (test_mdlc.py::test10); a
-    rule set explicitly is kept, whatever the samples. The statistics say which rule ran."""
-    from manyl_core.settings import AUTO_PIXEL_SPP
-    assert mc.RenderSettings().error_rule == "auto"
-    assert mc.RenderSettings().lightcuts_rule() == "cluster"
-    assert mc.RenderSettings(spp=AUTO_PIXEL_SPP - 1).lightcuts_rule() == "cluster"
-    assert mc.RenderSettings(spp=AUTO_PIXEL_SPP).lightcuts_rule() == "pixel"
-    assert mc.RenderSettings(spp=64, error_rule="cluster").lightcuts_rule() == "cluster"
-    assert mc.RenderSettings(error_rule="pixel").lightcuts_rule() == "pixel"
-    assert not mc.RenderSettings(spp=4, share_cut=True).shares_cut()  # Walter's rule has no fresh draws to share
-    assert mc.RenderSettings(spp=AUTO_PIXEL_SPP, share_cut=True).shares_cut()
-    assert mc.RenderSettings(spp=AUTO_PIXEL_SPP).rule_settings("lightcuts") == (0, 0.6)
-    with pytest.raises(ValueError, match="error_rule must be one of auto, pixel, cluster"):
-        mc.RenderSettings(error_rule="walter")
-    with pytest.raises(ValueError, match="mdlc_error_rule must be one of pixel, cluster"):
-        mc.RenderSettings(mdlc_error_rule="auto")
-    box = cornell_box(8, 8, light="area")
-    for spp, rule in ((1, "cluster"), (AUTO_PIXEL_SPP, "pixel")):
-        r = mc.render(box, mc.RenderSettings(method="lightcuts", spp=spp, light_budget=300, error_pixels=0))
-        assert (r.stats["lightcuts"]["error_rule"], r.stats["lightcuts"]["error_rule_setting"]) == (rule, "auto")

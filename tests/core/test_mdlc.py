@@ -239,9 +239,7 @@ def test10_error_falls_with_samples(scene_name):
     the samples' errors are independent; mdlc stops a pixel of N samples at threshold / √N).
     Walter's rules do not: lightcuts' cluster rule stays flat (every sample uses the tree's
     representatives) and mdlc's per-pair rule grows (one gather representative stands for a
-    pair's samples), which the test also shows. So lightcuts' default rule ("auto") is the
-    cluster rule below 16 spp (settings.AUTO_PIXEL_SPP) and the pixel rule from 16: its error
-    falls too. Measured (tests/bench/bench_mdlc.py, larger):
+    pair's samples), which the test also shows. Measured (tests/bench/bench_mdlc.py, larger):
     Cornell mdlc 0.54 / 0.26 / 0.24 / 0.10 %, local lights 1.5 / 0.97 / 0.50 / 0.23 %."""
     from manyl_core.lights import generate_lights
     from scenes import local_lights
@@ -252,14 +250,13 @@ def test10_error_falls_with_samples(scene_name):
         scene = local_lights(32, 24, lights=1024, objects=16)
         settings = mc.RenderSettings()
     lights, _ = generate_lights(scene, settings, Tracer(scene.vertices, scene.triangles))
-    runs = [("lightcuts default", "lightcuts", {}),   # error_rule "auto": cluster at 1 and 4 spp, pixel at 16, 64
-            ("lightcuts pixel", "lightcuts", {"error_rule": "pixel"}),
+    runs = [("lightcuts pixel", "lightcuts", {"error_rule": "pixel"}),
             ("mdlc pixel", "mdlc", {"mdlc_error_rule": "pixel"}),
             ("mdlc cluster", "mdlc", {"mdlc_error_rule": "cluster"})]
     # 120 pixels: with 40 one pixel's rare large draw (a VPL close to a corner, clamp off) held the
     # RMSE at 16 → 64 spp flat for one VPL set (0.124 / 0.125 %) while its mean error fell.
     out = spp_errors(scene, lights, [1, 4, 16, 64], 120, runs)
-    for name in ("lightcuts default", "lightcuts pixel", "mdlc pixel"):
+    for name in ("lightcuts pixel", "mdlc pixel"):
         err = [e for _, _, e in out[name]]
         assert all(b < a for a, b in zip(err, err[1:])), (name, out[name])
     # Walter 2006's per-pair rule: worse at 64 spp than at 1 (the growth this rule fixes).

@@ -83,7 +83,7 @@ class LightcutsMethod(Method):
         depth, z = ctx.settings.rule_settings("lightcuts")
         return _core.Lightcuts(ctx.prepared["forest"], gather, ctx.materials, ctx.options,
                                threshold=ctx.settings.threshold, max_cut=ctx.settings.max_cut,
-                               estimate_depth=depth, error_rule=ctx.settings.lightcuts_rule(),
+                               estimate_depth=depth, error_rule=ctx.settings.error_rule,
                                error_z=z, seed=mix_seed(ctx.settings.seed, tile_seed),
                                groups=groups, share_groups=share, member_depth=ctx.settings.share_depth)
 
@@ -148,8 +148,7 @@ def accumulate_cut_stats(ctx, key: str, unit: str, cuts: np.ndarray, client) -> 
     if s is None:
         s = ctx.stats[key] = {
             **ctx.prepared["tree_stats"], "threshold": ctx.settings.threshold,
-            "error_rule": ctx.settings.mdlc_error_rule if key == "mdlc" else ctx.settings.lightcuts_rule(),
-            "error_rule_setting": ctx.settings.mdlc_error_rule if key == "mdlc" else ctx.settings.error_rule,
+            "error_rule": ctx.settings.mdlc_error_rule if key == "mdlc" else ctx.settings.error_rule,
             "max_cut": ctx.settings.max_cut, unit: 0, "cut_size_sum": 0.0, "average_cut_size": 0.0,
             "max_cut_size": 0, "cuts_at_max": 0, "shadow_rays": 0, f"shadow_rays_per_{unit[:-1]}": 0.0,
             "rounds_max": 0}

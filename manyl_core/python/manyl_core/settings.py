@@ -10,14 +10,6 @@ MAX_TILE_SAMPLES = 1 << 18
 
 METHODS = ("auto", "exhaustive", "lightcuts", "mdlc", "mrcs")
 ERROR_RULES = ("pixel", "cluster")
-LIGHTCUTS_RULES = ("auto",) + ERROR_RULES   # auto: the cluster rule below AUTO_PIXEL_SPP samples, the pixel rule from it
-#: Lightcuts' "auto" rule takes the pixel rule from this many samples per pixel. Measured at equal
-#: time (`python3 build.py bench mdlc --skip sweep --default 4,16 --default-cluster 1`): at 4 spp
-#: Walter's rule is faster for about the pixel rule's error (Cornell 0.50 s, 0.39 % relative RMSE
-#: against 1.43 s, 0.25 %; local lights 1.47 s, 0.64 % against 2.9 s, 0.82 %); at 16 its error has
-#: stopped falling (0.37 %, 0.61 %) while the pixel rule's goes on (0.11 %, 0.41 %), reached in less
-#: time than Walter's rule at the samples that take as long.
-AUTO_PIXEL_SPP = 16
 PIXEL_FILTERS = ("box", "gaussian", "blackman_harris")   # Cycles' film filter types
 
 
@@ -37,10 +29,9 @@ class RenderSettings:
     estimate_depth: int | None = None  # lightcuts and mdlc: a cluster is estimated from its descendants
                                   # this deep (0 = one representative, Walter 2005; 2 = four, see
                                   # lightcuts.h); None: the rule's own (RULE_DEFAULTS)
-    error_rule: str = "auto"      # lightcuts stop test: "cluster" is Walter 2005's (every cluster below
+    error_rule: str = "cluster"   # lightcuts stop test: "cluster" is Walter 2005's (every cluster below
                                   # the threshold); "pixel" bounds the pixel's total error and evaluates
-                                  # the cut with fresh representatives (unbiased; fewer rays, more CPU);
-                                  # "auto": cluster below AUTO_PIXEL_SPP samples, pixel from it
+                                  # the cut with fresh representatives (unbiased; fewer rays, more CPU)
     mdlc_error_rule: str = "pixel"  # mdlc's stop test: "pixel" (fresh gather and light draws per pair,
                                   # threshold / √spp: its error falls with samples, mdlc.h) or
                                   # "cluster" (Walter 2006, per pair; its error grows with spp)
@@ -95,8 +86,8 @@ class RenderSettings:
                 raise ValueError(f"{name} must be an integer ≥ {low}, got {value!r}")
         if self.mdlc_error_rule not in ERROR_RULES:
             raise ValueError(f"mdlc_error_rule must be one of {', '.join(ERROR_RULES)}, got {self.mdlc_error_rule!r}")
-        if self.error_rule not in LIGHTCUTS_RULES:
-            raise ValueError(f"error_rule must be one of {', '.join(LIGHTCUTS_RULES)}, got {self.error_rule!r}")
+        if self.error_rule not in ERROR_RULES:
+            raise ValueError(f"error_rule must be one of {', '.join(ERROR_RULES)}, got {self.error_rule!r}")
         if self.pixel_filter not in PIXEL_FILTERS:
             raise ValueError(f"pixel_filter must be one of {', '.join(PIXEL_FILTERS)}, got {self.pixel_filter!r}")
         if not (math.isfinite(self.filter_width) and self.filter_width > 0.0):
@@ -117,22 +108,14 @@ class RenderSettings:
         if self.clamp is not None and not self.clamp >= 0.0:
             raise ValueError(f"clamp must be ≥ 0 (0 = off) or None (auto), got {self.clamp!r}")
 
-    def lightcuts_rule(self) -> str:
-        """The error rule lightcuts runs: error_rule, or for "auto" Walter's cluster rule below
-        AUTO_PIXEL_SPP samples per pixel (the least time for its error there) and the pixel rule
-        from it (fresh draws per sample: only its error goes on falling with the samples)."""
-        if self.error_rule != "auto":
-            return self.error_rule
-        return "pixel" if self.spp >= AUTO_PIXEL_SPP else "cluster"
-
     def shares_cut(self) -> bool:
         """Whether lightcuts shares each pixel's cut among its camera samples (share_cut)."""
-        return bool(self.share_cut) and self.lightcuts_rule() == "pixel" and self.spp > 1
+        return bool(self.share_cut) and self.error_rule == "pixel" and self.spp > 1
 
     def rule_settings(self, method: str) -> tuple[int, float]:
         """(estimate_depth, error_z) of `method` ("lightcuts" or "mdlc") under its error rule:
         the ones set, else RULE_DEFAULTS'."""
-        rule = self.mdlc_error_rule if method == "mdlc" else self.lightcuts_rule()
+        rule = self.mdlc_error_rule if method == "mdlc" else self.error_rule
         depth, z = RULE_DEFAULTS[method, rule]
         return (depth if self.estimate_depth is None else self.estimate_depth,
                 z if self.error_z is None else self.error_z)
