@@ -85,10 +85,8 @@ Lightcuts::Lightcuts(const LightForest &forest, const GatherPoints &gather, cons
     }
     // The most rays one advance() queues before a refinement step: the frontier of every root
     // (and at least one cluster's evaluation, pixel rule).
-    // (and a shared cut's member, at most kMaxPieces pieces of a cluster).
-    set_min_capacity(std::max({size_t(kLightKinds) << settings.estimate_depth, size_t(kMaxFrontier),
-                               groups.empty() ? size_t(0) : size_t(kMaxPieces * kMaxFrontier)}),
-                     "Lightcuts");
+    set_min_capacity(std::max(size_t(kLightKinds) << settings.estimate_depth, size_t(kMaxFrontier)), "Lightcuts");
+    if (!groups.empty()) member_cut_.resize(group_begin_.size() - 1);
     cut_size_.assign(m, 0);
     cut_estimate_.assign(m, 0.f);
     cut_deviation_.assign(m, 0.f);
@@ -279,23 +277,90 @@ void Lightcuts::finish(uint32_t k) {
 void Lightcuts::evaluate(uint32_t k, RayBatch &rays, size_t capacity) {
     Point &pt = cuts_[k];
     const uint32_t first = group_begin_[k], members = group_begin_[k + 1] - first;
-    const uint32_t depth = member_depth(members);
-    const uint64_t size = pt.heap.size();
-    // A member splits a cluster whose deviation bound at its point exceeds this (the header):
-    // twice the leader's largest, or the pixel's allowed error shared equally by the clusters.
-    const double limit = size == 0 ? 0.0 : std::max(2.0 * double(pt.heap.front().bound),
-        double(settings_.relative_threshold) * std::max(pt.estimate, 0.0) /
-            (double(settings_.error_z) * std::sqrt(double(size))));
-    for (; pt.fresh_next < uint64_t(members) * size; ++pt.fresh_next) {
-        const uint32_t rank = uint32_t(pt.fresh_next / size), h = uint32_t(pt.fresh_next % size);
-        if (rays.n + (rank == 0 ? kMaxFrontier : kMaxPieces * kMaxFrontier) > capacity) return;  // the rest next round
+    const uint32_t depth = member_depth(members), leader = members_[first];
+    const uint64_t group_stream = stream_[leader];
+    // The leader: the chosen cut, the first stage's values reused (its leaves: finish()).
+    for (; pt.fresh_next < pt.heap.size(); ++pt.fresh_next) {
+        if (rays.n + kMaxFrontier > capacity) return;  // the rest next round
+        const uint32_t h = pt.fresh_next;
         const Cluster &c = pt.clusters[pt.heap[h].slot];
-        const uint32_t g = members_[first + rank];
-        if (rank == 0 && !c.reaches) continue;  // a leaf (finish() adds it) or no light that reaches the point
-        evaluate_at(g, rank == 0 ? pt.bp : member_bp_[g], c, depth, h, rank, members, stream_[members_[first]],
-                    limit, rays);
+        if (!c.reaches) continue;  // a leaf or no light that reaches the point
+        // Not where the first stage took a representative's visibility from its parent (untraced).
+        Frontier scratch;
+        const Frontier *chosen = c.untraced ? nullptr : &frontier(forest_.trees[c.tree], c.node, &scratch);
+        evaluate_at(leader, pt.bp, c.tree, c.node, depth, 4ull * h, 0, members, group_stream, chosen,
+                    chosen ? c.unit : nullptr, rays);
+    }
+    // The other members, one after another: the cut refined by each one's bounds (the header).
+    if (members > 1) {
+        MemberCut &mc = member_cut_[k];
+        while (true) {
+            if (mc.rank == 0 || mc.next == mc.nodes.size()) {
+                if (mc.rank + 1 >= members) break;
+                ++mc.rank;
+                mc.next = 0;
+                refine_member(k, members_[first + mc.rank]);
+            }
+            const uint32_t g = members_[first + mc.rank];
+            for (; mc.next < mc.nodes.size(); ++mc.next) {
+                if (rays.n + kMaxFrontier > capacity) return;
+                const auto [tree, node] = mc.nodes[mc.next];
+                const LightTree &t = forest_.trees[tree];
+                if (t.nodes[node].leaf()) {  // its own light: a ray (only the leader's values are known)
+                    add_light(g, member_bp_[g], t, node, 1.0, nullptr, nullptr, rays);
+                    continue;
+                }
+                // Numbers keyed by the node, which is one entry of the member's cut.
+                evaluate_at(g, member_bp_[g], tree, node, depth, 4ull * (uint64_t(node) * kLightKinds + tree), mc.rank,
+                            members, group_stream, nullptr, nullptr, rays);
+            }
+        }
+        member_cut_[k] = MemberCut{};
     }
     finish(k);
+}
+
+// A member's cut: the leader's clusters, those no light of which reaches the member dropped,
+// then the largest σ at the member's point split (bounds only, no rays) until the member's Σσ² is
+// within the leader's final one, or the cut holds max_cut nodes (the header).
+void Lightcuts::refine_member(uint32_t k, uint32_t g) {
+    const Point &pt = cuts_[k];
+    const BoundPoint &bp = member_bp_[g];
+    MemberCut &mc = member_cut_[k];
+    mc.nodes.clear();
+    struct Entry {
+        double sigma;
+        uint32_t node;
+        uint8_t tree;
+        bool operator<(const Entry &o) const { return sigma < o.sigma; }
+    };
+    std::vector<Entry> heap;
+    heap.reserve(pt.heap.size());
+    double variance = 0.0;
+    auto add = [&](uint8_t tree, uint32_t node) {
+        const LightTree &t = forest_.trees[tree];
+        if (t.nodes[node].leaf()) {
+            mc.nodes.push_back({tree, node});
+            return;
+        }
+        const double sigma = member_sigma(bp, t, node);
+        if (sigma == 0.0) return;  // nothing of it reaches this point
+        heap.push_back({sigma, node, tree});
+        std::push_heap(heap.begin(), heap.end());
+        variance += sigma * sigma;
+    };
+    for (const HeapEntry &e : pt.heap) add(pt.clusters[e.slot].tree, pt.clusters[e.slot].node);
+    const double target = cut_variance(pt);
+    while (!heap.empty() && variance > target && heap.size() + mc.nodes.size() < settings_.max_cut) {
+        std::pop_heap(heap.begin(), heap.end());
+        const Entry top = heap.back();
+        heap.pop_back();
+        variance -= top.sigma * top.sigma;
+        const LightNode &nd = forest_.trees[top.tree].nodes[top.node];
+        add(top.tree, uint32_t(nd.child[0]));
+        add(top.tree, uint32_t(nd.child[1]));
+    }
+    for (const Entry &e : heap) mc.nodes.push_back({e.tree, e.node});
 }
 
 // A member's deviation bound of `node` at its point, as the first stage's (the frontier at
@@ -330,43 +395,14 @@ double Lightcuts::frontier_variance(const LightTree &t, uint32_t node, Vec3 unit
     return variance;
 }
 
-void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, const Cluster &c, uint32_t depth, uint64_t draw,
-                            uint32_t rank, uint32_t members, uint64_t group_stream, double limit, RayBatch &rays) {
-    const bool leader = rank == 0;
-    const LightTree &t = forest_.trees[c.tree];
-    // The nodes estimated: the cluster itself at the leader. At another member, the cluster split
-    // by its bounds at that point (no rays, so the split is the same whatever is drawn) until
-    // each piece's deviation bound is within `limit`, or is a leaf, or kMaxPieces are made: where
-    // the member sees the cluster close up (a light the leader saw from afar), its draws stay
-    // within the bounds the leader's cut met. Pieces no light of which reaches it are dropped.
-    uint32_t pieces[kMaxPieces], count_pieces = 0;
-    if (leader) {
-        pieces[count_pieces++] = c.node;
-    } else {
-        uint32_t stack[kMaxPieces];
-        uint32_t top = 0;
-        stack[top++] = c.node;
-        while (top > 0) {
-            const uint32_t node = stack[--top];
-            const LightNode &nd = t.nodes[node];
-            const double sigma = nd.leaf() ? 0.0 : member_sigma(bp, t, node);
-            if (!nd.leaf() && sigma == 0.0) continue;  // nothing of it reaches this point
-            if (nd.leaf() || sigma <= limit || count_pieces + top + 2 > kMaxPieces) {
-                pieces[count_pieces++] = node;
-                continue;
-            }
-            stack[top++] = uint32_t(nd.child[1]);
-            stack[top++] = uint32_t(nd.child[0]);
-        }
-    }
-    Frontier scratch;
-    // The first stage's lights at the leader, their values c.unit.
-    // Not where the first stage took a representative's visibility from its parent (untraced).
-    const Frontier *chosen = leader && !c.untraced ? &frontier(t, c.node, &scratch) : nullptr;
+void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, uint32_t tree, uint32_t piece, uint32_t depth,
+                            uint64_t draw, uint32_t rank, uint32_t members, uint64_t group_stream,
+                            const Frontier *chosen, const Vec3 *known, RayBatch &rays) {
+    const LightTree &t = forest_.trees[tree];
     const uint32_t below = settings_.estimate_depth - depth;
-    for (uint32_t piece = 0; piece < count_pieces; ++piece) {
+    {
         uint32_t nodes[kMaxFrontier];
-        const uint32_t count = frontier_nodes(t, pieces[piece], depth, nodes);
+        const uint32_t count = frontier_nodes(t, piece, depth, nodes);
         for (uint32_t i = 0; i < count; ++i) {
             uint32_t parts[kMaxFrontier];
             const uint32_t np = frontier_nodes(t, nodes[i], below, parts);
@@ -389,12 +425,13 @@ void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, const Cluster &c, 
             for (uint32_t p = 0; p < np; ++p)
                 if (!t.nodes[parts[p]].leaf() && bound[p] > 0.0) last = int32_t(p);
             // Stratified over the members: member r's number lies in stratum (r + shift) mod n of
-            // [0, 1), the shift drawn per (cut, cluster, node), so each member's number is uniform
-            // (its estimate unbiased) while the n members' draws cover the parts as strata do.
-            const uint64_t key = leader ? 4ull * draw + i : 4ull * (kMaxPieces * draw + piece) + i;
-            double u = uniform01(settings_.seed, stream_[g], key);
+            // [0, 1), the shift drawn per (cut, node drawn from), so each member's number is uniform
+            // (its estimate unbiased) while the members that draw from the same node cover its
+            // parts as strata do.
+            double u = uniform01(settings_.seed, stream_[g], draw + i);
             if (members > 1) {
-                const double w = uniform01(settings_.seed, group_stream, kShiftDraws + 4ull * draw + i);
+                const double w = uniform01(settings_.seed, group_stream,
+                                           kShiftDraws + uint64_t(nodes[i]) * kLightKinds + tree);
                 const uint32_t shift = uint32_t(w * members);
                 u = (double((rank + shift) % members) + u) / double(members);
             }
@@ -416,7 +453,7 @@ void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, const Cluster &c, 
                     weight /= share;
                 }
                 if (!(weight > 0.0)) continue;
-                add_light(g, bp, t, leaf, weight, chosen, chosen ? c.unit : nullptr, rays);
+                add_light(g, bp, t, leaf, weight, chosen, known, rays);
             }
         }
     }

@@ -37,10 +37,15 @@
 // Σ (b_j / 2)², and n members divide the variance by n. At n = 4, d = 0: one ray a member per
 // cluster besides its leaves, the rays of one point at D = 2. The draws are stratified over the
 // members (each member's number still uniform). Where a member's own bounds differ (it sees a
-// light close up that the leader saw from afar), it splits the cluster by those bounds, with no
-// rays, into at most kMaxPieces pieces, until each piece's deviation bound is within twice the
-// largest of the leader's cut: without that split rare huge draws dominated the error
-// (tests/core/test_shared_cut.py's scene: relative RMSE 4–12 % against 1.7–1.9 %).
+// light close up that the leader saw from afar, or lies on another surface: a pixel over an
+// edge), it refines the cut further by its own bounds, with no rays (so the refinement is the
+// same whatever is drawn): it splits its largest deviation bound until its Σσ² is within the
+// leader's final Σσ², or its cut reaches max_cut. Each member's estimate then has at most the
+// variance the leader's stop accepted, and the mean of n members 1/n of it: the error falls with
+// samples. Without that, a member on another surface kept the leader's coarse clusters: one
+// pixel's relative error 66 % at 4 spp on test10's Cornell box, the image's relative RMSE
+// 0.67 % against 0.42 % at 1 spp (a fixed split into ≤ 16 pieces per cluster had fixed only
+// tests/core/test_shared_cut.py's scene).
 #pragma once
 
 #include <string>
@@ -77,8 +82,6 @@ struct LightcutsSettings {
 /// bench_lightcuts).
 constexpr uint32_t kMaxEstimateDepth = Frontier::kDepth;
 constexpr uint32_t kMaxFrontier = 1u << kMaxEstimateDepth;
-/// Shared cut: the most pieces a member splits one cluster into (the header).
-constexpr uint32_t kMaxPieces = 16;
 
 /// The cut's state of a gather point beyond the engine's (refine.h).
 struct LightcutsPoint {
@@ -141,12 +144,15 @@ private:
     /// Pixel rule, second stage: rays for fresh representatives of the chosen cut's frontier
     /// nodes that are not leaves; finishes the point once all are out.
     void evaluate(uint32_t k, RayBatch &rays, size_t capacity);
-    /// Fresh representatives of cluster `c` of the chosen cut at gather point g (bound point
-    /// bp), member `rank` of `members`: one light per node of its frontier at `depth`, keyed by
-    /// (g's stream, draw), stratified over the members (group_stream); rank 0, the leader,
-    /// chose the cut, so the first stage's values there are reused.
-    void evaluate_at(uint32_t g, const BoundPoint &bp, const Cluster &c, uint32_t depth, uint64_t draw, uint32_t rank,
-                     uint32_t members, uint64_t group_stream, double limit, RayBatch &rays);
+    /// Fresh representatives of node `node` of tree `tree` at gather point g (bound point bp),
+    /// member `rank` of `members`: one light per node of its frontier at `depth`, numbers
+    /// draw + i of g's stream, stratified over the members (group_stream, keyed by the node).
+    /// At the leader (`chosen`, `known`: its first-stage frontier and values) those are reused.
+    void evaluate_at(uint32_t g, const BoundPoint &bp, uint32_t tree, uint32_t node, uint32_t depth, uint64_t draw,
+                     uint32_t rank, uint32_t members, uint64_t group_stream, const Frontier *chosen,
+                     const Vec3 *known, RayBatch &rays);
+    /// A shared cut's member g: cut k refined by g's own bounds (the header) into member_cut_.
+    void refine_member(uint32_t k, uint32_t g);
     /// Σσ² of cluster `node` (`unit`: its M·G bound per unit intensity) from its frontier at
     /// estimate_depth, σ_j ≤ b_j / 2 for the frontier nodes that are not leaves.
     double frontier_variance(const LightTree &t, uint32_t node, Vec3 unit) const;
@@ -170,6 +176,12 @@ private:
     std::vector<uint32_t> group_begin_, members_;
     std::vector<uint64_t> stream_;        ///< per gather point, the key of its fresh draws
     std::vector<BoundPoint> member_bp_;   ///< per gather point (shared cuts only; the leader's is the cut's)
+    /// A shared cut's member being evaluated: its cut (tree, node), its rank and the next entry.
+    struct MemberCut {
+        uint32_t rank = 0, next = 0;
+        std::vector<std::pair<uint8_t, uint32_t>> nodes;
+    };
+    std::vector<MemberCut> member_cut_;   ///< per cut (shared cuts only; emptied when it finishes)
     std::vector<uint32_t> cut_size_;
     std::vector<float> cut_estimate_, cut_deviation_;
     MethodResult result_;
