@@ -92,9 +92,6 @@ Lightcuts::Lightcuts(const LightForest &forest, const GatherPoints &gather, cons
     cut_deviation_.assign(m, 0.f);
 }
 
-// The shared cut's stratum shifts are drawn from the leader's stream, past its own draws.
-constexpr uint64_t kShiftDraws = 1ull << 40;
-
 uint32_t Lightcuts::member_depth(uint32_t members) const {
     if (settings_.member_depth >= 0) return std::min(uint32_t(settings_.member_depth), settings_.estimate_depth);
     uint32_t halvings = 0;  // ⌊log2 members⌋, at most estimate_depth
@@ -278,7 +275,6 @@ void Lightcuts::evaluate(uint32_t k, RayBatch &rays, size_t capacity) {
     Point &pt = cuts_[k];
     const uint32_t first = group_begin_[k], members = group_begin_[k + 1] - first;
     const uint32_t depth = member_depth(members), leader = members_[first];
-    const uint64_t group_stream = stream_[leader];
     // The leader: the chosen cut, the first stage's values reused (its leaves: finish()).
     for (; pt.fresh_next < pt.heap.size(); ++pt.fresh_next) {
         if (rays.n + kMaxFrontier > capacity) return;  // the rest next round
@@ -288,8 +284,7 @@ void Lightcuts::evaluate(uint32_t k, RayBatch &rays, size_t capacity) {
         // Not where the first stage took a representative's visibility from its parent (untraced).
         Frontier scratch;
         const Frontier *chosen = c.untraced ? nullptr : &frontier(forest_.trees[c.tree], c.node, &scratch);
-        evaluate_at(leader, pt.bp, c.tree, c.node, depth, 4ull * h, 0, members, group_stream, chosen,
-                    chosen ? c.unit : nullptr, rays);
+        evaluate_at(leader, pt.bp, c.tree, c.node, depth, 4ull * h, chosen, chosen ? c.unit : nullptr, rays);
     }
     // The other members, one after another: the cut refined by each one's bounds (the header).
     if (members > 1) {
@@ -311,8 +306,8 @@ void Lightcuts::evaluate(uint32_t k, RayBatch &rays, size_t capacity) {
                     continue;
                 }
                 // Numbers keyed by the node, which is one entry of the member's cut.
-                evaluate_at(g, member_bp_[g], tree, node, depth, 4ull * (uint64_t(node) * kLightKinds + tree), mc.rank,
-                            members, group_stream, nullptr, nullptr, rays);
+                evaluate_at(g, member_bp_[g], tree, node, depth, 4ull * (uint64_t(node) * kLightKinds + tree), nullptr,
+                            nullptr, rays);
             }
         }
         member_cut_[k] = MemberCut{};
@@ -336,7 +331,10 @@ void Lightcuts::refine_member(uint32_t k, uint32_t g) {
     };
     std::vector<Entry> heap;
     heap.reserve(pt.heap.size());
+    // Σσ² of the bounded entries; an unbounded σ (kUnboundedSigma, refine.h) is counted apart, where
+    // it cannot swallow the others' sum (and splits first: it is the heap's top).
     double variance = 0.0;
+    uint32_t unbounded = 0;
     auto add = [&](uint8_t tree, uint32_t node) {
         const LightTree &t = forest_.trees[tree];
         if (t.nodes[node].leaf()) {
@@ -347,15 +345,19 @@ void Lightcuts::refine_member(uint32_t k, uint32_t g) {
         if (sigma == 0.0) return;  // nothing of it reaches this point
         heap.push_back({sigma, node, tree});
         std::push_heap(heap.begin(), heap.end());
-        variance += sigma * sigma;
+        if (sigma >= kUnboundedSigma) ++unbounded;
+        else variance += sigma * sigma;
     };
     for (const HeapEntry &e : pt.heap) add(pt.clusters[e.slot].tree, pt.clusters[e.slot].node);
-    const double target = cut_variance(pt);
-    while (!heap.empty() && variance > target && heap.size() + mc.nodes.size() < settings_.max_cut) {
+    double target = 0.0;  // the leader's final Σσ², its unbounded clusters (max_cut reached) apart
+    for (const HeapEntry &e : pt.heap)
+        if (e.bound < kUnboundedSigma) target += double(e.bound) * double(e.bound);
+    while (!heap.empty() && (unbounded > 0 || variance > target) && heap.size() + mc.nodes.size() < settings_.max_cut) {
         std::pop_heap(heap.begin(), heap.end());
         const Entry top = heap.back();
         heap.pop_back();
-        variance -= top.sigma * top.sigma;
+        if (top.sigma >= kUnboundedSigma) --unbounded;
+        else variance = std::max(variance - top.sigma * top.sigma, 0.0);
         const LightNode &nd = forest_.trees[top.tree].nodes[top.node];
         add(top.tree, uint32_t(nd.child[0]));
         add(top.tree, uint32_t(nd.child[1]));
@@ -396,8 +398,7 @@ double Lightcuts::frontier_variance(const LightTree &t, uint32_t node, Vec3 unit
 }
 
 void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, uint32_t tree, uint32_t piece, uint32_t depth,
-                            uint64_t draw, uint32_t rank, uint32_t members, uint64_t group_stream,
-                            const Frontier *chosen, const Vec3 *known, RayBatch &rays) {
+                            uint64_t draw, const Frontier *chosen, const Vec3 *known, RayBatch &rays) {
     const LightTree &t = forest_.trees[tree];
     const uint32_t below = settings_.estimate_depth - depth;
     {
@@ -424,17 +425,10 @@ void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, uint32_t tree, uin
             int32_t last = -1;  // the last part that may be drawn (takes what rounding leaves of u)
             for (uint32_t p = 0; p < np; ++p)
                 if (!t.nodes[parts[p]].leaf() && bound[p] > 0.0) last = int32_t(p);
-            // Stratified over the members: member r's number lies in stratum (r + shift) mod n of
-            // [0, 1), the shift drawn per (cut, node drawn from), so each member's number is uniform
-            // (its estimate unbiased) while the members that draw from the same node cover its
-            // parts as strata do.
+            // Each member's numbers are its own, independent of the others': stratifying them over
+            // the members (a stratum per member, shifted per node) measured worse where members lie
+            // on other surfaces than the leader (test10's Cornell box, 64 spp: 0.090 against 0.060 %).
             double u = uniform01(settings_.seed, stream_[g], draw + i);
-            if (members > 1) {
-                const double w = uniform01(settings_.seed, group_stream,
-                                           kShiftDraws + uint64_t(nodes[i]) * kLightKinds + tree);
-                const uint32_t shift = uint32_t(w * members);
-                u = (double((rank + shift) % members) + u) / double(members);
-            }
             bool drawn = false;
             for (uint32_t p = 0; p < np; ++p) {
                 uint32_t leaf = parts[p];

@@ -35,8 +35,8 @@
 // estimates has the deviation bound the first stage stopped on (where the members' bounds are the
 // leader's): a node's parts at D have bounds b_j summing to its b, so (Σ b_j / 2)² ≤ 2^(D−d) ·
 // Σ (b_j / 2)², and n members divide the variance by n. At n = 4, d = 0: one ray a member per
-// cluster besides its leaves, the rays of one point at D = 2. The draws are stratified over the
-// members (each member's number still uniform). Where a member's own bounds differ (it sees a
+// cluster besides its leaves, the rays of one point at D = 2. Each member draws its own numbers
+// (independent of the others': a stratum per member measured worse). Where a member's own bounds differ (it sees a
 // light close up that the leader saw from afar, or lies on another surface: a pixel over an
 // edge), it refines the cut further by its own bounds, with no rays (so the refinement is the
 // same whatever is drawn): it splits its largest deviation bound until its Σσ² is within the
@@ -144,13 +144,11 @@ private:
     /// Pixel rule, second stage: rays for fresh representatives of the chosen cut's frontier
     /// nodes that are not leaves; finishes the point once all are out.
     void evaluate(uint32_t k, RayBatch &rays, size_t capacity);
-    /// Fresh representatives of node `node` of tree `tree` at gather point g (bound point bp),
-    /// member `rank` of `members`: one light per node of its frontier at `depth`, numbers
-    /// draw + i of g's stream, stratified over the members (group_stream, keyed by the node).
-    /// At the leader (`chosen`, `known`: its first-stage frontier and values) those are reused.
+    /// Fresh representatives of node `node` of tree `tree` at gather point g (bound point bp):
+    /// one light per node of its frontier at `depth`, numbers draw + i of g's stream. At the
+    /// leader (`chosen`, `known`: its first-stage frontier and values) those are reused.
     void evaluate_at(uint32_t g, const BoundPoint &bp, uint32_t tree, uint32_t node, uint32_t depth, uint64_t draw,
-                     uint32_t rank, uint32_t members, uint64_t group_stream, const Frontier *chosen,
-                     const Vec3 *known, RayBatch &rays);
+                     const Frontier *chosen, const Vec3 *known, RayBatch &rays);
     /// A shared cut's member g: cut k refined by g's own bounds (the header) into member_cut_.
     void refine_member(uint32_t k, uint32_t g);
     /// Σσ² of cluster `node` (`unit`: its M·G bound per unit intensity) from its frontier at

@@ -2,7 +2,7 @@
 and the anti-aliasing default (issue 13: a pixel filter over several samples at ≤ 2× the time).
 
     python3 build.py bench mdlc [--scenes cornell,local] [--spp 1,4,16,64] [--pixels 96]
-                                [--cornell-lights 20000] [--seed 1] [--default 4,16] [--share -1,1,2]
+                                [--cornell-lights 20000] [--seed 1] [--default 4,16] [--share -1]
                                 [--default-mdlc 1] [--default-cluster 1] [--repeats 3] [--skip sweep]
 
 Scenes: `cornell` — the Cornell box 32×32 with its real area light, --cornell-lights lights
@@ -142,7 +142,8 @@ def default(name, args):
     spps = [int(s) for s in args.default.split(",")]
     candidates = [("lightcuts", 1, {}), ("lightcuts", 1, {"error_rule": "pixel"})]
     for s in spps:
-        candidates += [("lightcuts", s, {"error_rule": "pixel", "share_depth": int(d)}) for d in args.share.split(",")]
+        candidates += [("lightcuts", s, {"error_rule": "pixel", "share_cut": True, "share_depth": int(d)})
+                       for d in args.share.split(",")]
         candidates += [("lightcuts", s, {"error_rule": "pixel", "share_cut": False})]
         if args.default_mdlc:
             candidates += [("mdlc", s, {})]
@@ -196,7 +197,7 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--default-cluster", type=int, default=1, help="also lightcuts and mdlc with Walter's rules")
     p.add_argument("--default-mdlc", type=int, default=1, help="also mdlc's pixel rule")
-    p.add_argument("--share", default="-1,1,2",
+    p.add_argument("--share", default="-1",
                    help="share_depth of the shared pixel cut's candidates (-1: auto, lightcuts.h)")
     p.add_argument("--skip", default="", help="comma list of: sweep, default")
     args = p.parse_args()

@@ -236,7 +236,9 @@ def spp_errors(scene, lights, spp_list, pixels, runs):
 def test10_error_falls_with_samples(scene_name):
     """Issue 13, target 3: at spp 1 / 4 / 16 / 64 the error against exhaustive (at the same spp)
     falls at every step for lightcuts and mdlc, both with the pixel rule (fresh representatives:
-    the samples' errors are independent; mdlc stops a pixel of N samples at threshold / √N).
+    the samples' errors are independent; mdlc stops a pixel of N samples at threshold / √N),
+    and for lightcuts' shared pixel cut (share_cut: each sample refines the pixel's cut by its own
+    bounds to the first sample's Σσ², lightcuts.h).
     Walter's rules do not: lightcuts' cluster rule stays flat (every sample uses the tree's
     representatives) and mdlc's per-pair rule grows (one gather representative stands for a
     pair's samples), which the test also shows. Measured (tests/bench/bench_mdlc.py, larger):
@@ -251,12 +253,13 @@ def test10_error_falls_with_samples(scene_name):
         settings = mc.RenderSettings()
     lights, _ = generate_lights(scene, settings, Tracer(scene.vertices, scene.triangles))
     runs = [("lightcuts pixel", "lightcuts", {"error_rule": "pixel"}),
+            ("lightcuts shared", "lightcuts", {"error_rule": "pixel", "share_cut": True}),
             ("mdlc pixel", "mdlc", {"mdlc_error_rule": "pixel"}),
             ("mdlc cluster", "mdlc", {"mdlc_error_rule": "cluster"})]
     # 120 pixels: with 40 one pixel's rare large draw (a VPL close to a corner, clamp off) held the
     # RMSE at 16 → 64 spp flat for one VPL set (0.124 / 0.125 %) while its mean error fell.
     out = spp_errors(scene, lights, [1, 4, 16, 64], 120, runs)
-    for name in ("lightcuts pixel", "mdlc pixel"):
+    for name in ("lightcuts pixel", "lightcuts shared", "mdlc pixel"):
         err = [e for _, _, e in out[name]]
         assert all(b < a for a, b in zip(err, err[1:])), (name, out[name])
     # Walter 2006's per-pair rule: worse at 64 spp than at 1 (the growth this rule fixes).
