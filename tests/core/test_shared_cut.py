@@ -126,3 +126,40 @@ def test04_bad_input_is_named(rng):
     assert not mc.RenderSettings(error_rule="cluster", spp=4).shares_cut()    # Walter's rule has no second stage
     assert not mc.RenderSettings(error_rule="pixel", spp=4).shares_cut()     # off by default (README)
     assert mc.RenderSettings(error_rule="pixel", spp=4, share_cut=True).shares_cut()
+
+
+def test07_samples_on_another_surface_refine_the_cut():
+    """A pixel over an edge: its first sample on one surface chooses the cut, others lie on
+    another that sees other lights close up. Each refines the cut by its own bounds (lightcuts.h),
+    so the pixel's error at 4 spp is near a cut per sample's and below its own 1-spp error:
+    relative RMSE on these pixels 0.27 % (a cut per sample 0.27 %, 1 spp 0.54 %). Before (the
+    leader's clusters, split into ≤ 16 pieces) it was 0.70 %, worse than 1 spp."""
+    from manyl_core.lights import generate_lights
+    scene = cornell_box(12, 12, light="area")
+    tracer = Tracer(scene.vertices, scene.triangles)
+    settings = mc.RenderSettings(light_budget=1000, indirect=True, vpls=1000, bounces=1, clamp=0.0)
+    lights, _ = generate_lights(scene, settings, tracer)
+    n = 144
+    gather = lit_samples(scene, 4, seed=1)
+    # Pixels whose lit samples do not all share the first one's normal.
+    first = {}
+    edge = set()
+    for p, normal in zip(gather.pixel, np.round(gather.normal, 3)):
+        if p in first and not np.array_equal(first[p], normal):
+            edge.add(int(p))
+        first.setdefault(p, normal)
+    edge = np.array(sorted(edge))
+    assert len(edge) >= 10
+    ref = pixel_image(shade("exhaustive", shared_context(scene, lights, spp=4), gather, tracer.visible), gather, n)
+    err = {}
+    for share in (True, False):
+        images = [pixel_image(shade("lightcuts", shared_context(scene, lights, spp=4, seed=s, share_cut=share), gather,
+                                    tracer.visible), gather, n) for s in range(4)]
+        err["shared" if share else "own"] = float(np.mean([relative_rmse(img[edge], ref[edge]) for img in images]))
+    one = lit_samples(scene, 1, seed=1)
+    ref1 = pixel_image(shade("exhaustive", shared_context(scene, lights, spp=1), one, tracer.visible), one, n)
+    err["spp 1"] = float(np.mean([relative_rmse(pixel_image(shade("lightcuts", shared_context(scene, lights, spp=1, seed=s),
+                                                            one, tracer.visible), one, n)[edge], ref1[edge])
+                            for s in range(4)]))
+    assert err["shared"] < 1.5 * err["own"], err
+    assert err["shared"] < err["spp 1"], err
