@@ -397,58 +397,56 @@ double Lightcuts::frontier_variance(const LightTree &t, uint32_t node, Vec3 unit
     return variance;
 }
 
-void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, uint32_t tree, uint32_t piece, uint32_t depth,
+void Lightcuts::evaluate_at(uint32_t g, const BoundPoint &bp, uint32_t tree, uint32_t node, uint32_t depth,
                             uint64_t draw, const Frontier *chosen, const Vec3 *known, RayBatch &rays) {
     const LightTree &t = forest_.trees[tree];
     const uint32_t below = settings_.estimate_depth - depth;
-    {
-        uint32_t nodes[kMaxFrontier];
-        const uint32_t count = frontier_nodes(t, piece, depth, nodes);
-        for (uint32_t i = 0; i < count; ++i) {
-            uint32_t parts[kMaxFrontier];
-            const uint32_t np = frontier_nodes(t, nodes[i], below, parts);
-            // The parts that are leaves are their own lights; one of the others, drawn ∝ its bound
-            // at this point (by intensity where no bound says), stands for them all.
-            double bound[kMaxFrontier], total = 0.0, by_intensity = 0.0;
-            for (uint32_t p = 0; p < np; ++p) {
-                bound[p] = 0.0;
-                if (t.nodes[parts[p]].leaf()) continue;
-                bound[p] = np == 1 ? 1.0 : bound_luminance(t.nodes[parts[p]].error_bound(bp, t.kind, options_));
-                total += bound[p];
-                by_intensity += luminance(t.nodes[parts[p]].intensity());
-            }
-            const bool use_intensity = !(total > 0.0) || !std::isfinite(total);
-            if (use_intensity && by_intensity > 0.0)
-                for (uint32_t p = 0; p < np; ++p)
-                    if (!t.nodes[parts[p]].leaf()) bound[p] = luminance(t.nodes[parts[p]].intensity());
-            const double sum = use_intensity ? by_intensity : total;
-            int32_t last = -1;  // the last part that may be drawn (takes what rounding leaves of u)
+    uint32_t nodes[kMaxFrontier];
+    const uint32_t count = frontier_nodes(t, node, depth, nodes);
+    for (uint32_t i = 0; i < count; ++i) {
+        uint32_t parts[kMaxFrontier];
+        const uint32_t np = frontier_nodes(t, nodes[i], below, parts);
+        // The parts that are leaves are their own lights; one of the others, drawn ∝ its bound
+        // at this point (by intensity where no bound says), stands for them all.
+        double bound[kMaxFrontier], total = 0.0, by_intensity = 0.0;
+        for (uint32_t p = 0; p < np; ++p) {
+            bound[p] = 0.0;
+            if (t.nodes[parts[p]].leaf()) continue;
+            bound[p] = np == 1 ? 1.0 : bound_luminance(t.nodes[parts[p]].error_bound(bp, t.kind, options_));
+            total += bound[p];
+            by_intensity += luminance(t.nodes[parts[p]].intensity());
+        }
+        const bool use_intensity = !(total > 0.0) || !std::isfinite(total);
+        if (use_intensity && by_intensity > 0.0)
             for (uint32_t p = 0; p < np; ++p)
-                if (!t.nodes[parts[p]].leaf() && bound[p] > 0.0) last = int32_t(p);
-            // Each member's numbers are its own, independent of the others': stratifying them over
-            // the members (a stratum per member, shifted per node) measured worse where members lie
-            // on other surfaces than the leader (test10's Cornell box, 64 spp: 0.090 against 0.060 %).
-            double u = uniform01(settings_.seed, stream_[g], draw + i);
-            bool drawn = false;
-            for (uint32_t p = 0; p < np; ++p) {
-                uint32_t leaf = parts[p];
-                double weight = 1.0;
-                if (!t.nodes[leaf].leaf()) {
-                    if (drawn || !(bound[p] > 0.0) || !(sum > 0.0)) continue;
-                    // The part of u's interval this part takes (the draw among the parts), rescaled.
-                    const double share = bound[p] / sum;
-                    if (!(u < share) && int32_t(p) != last) {
-                        u -= share;
-                        continue;
-                    }
-                    drawn = true;
-                    const double v = std::min(std::max(u / share, 0.0), std::nextafter(1.0, 0.0));
-                    leaf = sample_by_bound(bp, t, parts[p], v, options_, &weight);
-                    weight /= share;
+                if (!t.nodes[parts[p]].leaf()) bound[p] = luminance(t.nodes[parts[p]].intensity());
+        const double sum = use_intensity ? by_intensity : total;
+        int32_t last = -1;  // the last part that may be drawn (takes what rounding leaves of u)
+        for (uint32_t p = 0; p < np; ++p)
+            if (!t.nodes[parts[p]].leaf() && bound[p] > 0.0) last = int32_t(p);
+        // Each member's numbers are its own, independent of the others': stratifying them over
+        // the members (a stratum per member, shifted per node) measured worse where members lie
+        // on other surfaces than the leader (test10's Cornell box, 64 spp: 0.090 against 0.060 %).
+        double u = uniform01(settings_.seed, stream_[g], draw + i);
+        bool drawn = false;
+        for (uint32_t p = 0; p < np; ++p) {
+            uint32_t leaf = parts[p];
+            double weight = 1.0;
+            if (!t.nodes[leaf].leaf()) {
+                if (drawn || !(bound[p] > 0.0) || !(sum > 0.0)) continue;
+                // The part of u's interval this part takes (the draw among the parts), rescaled.
+                const double share = bound[p] / sum;
+                if (!(u < share) && int32_t(p) != last) {
+                    u -= share;
+                    continue;
                 }
-                if (!(weight > 0.0)) continue;
-                add_light(g, bp, t, leaf, weight, chosen, known, rays);
+                drawn = true;
+                const double v = std::min(std::max(u / share, 0.0), std::nextafter(1.0, 0.0));
+                leaf = sample_by_bound(bp, t, parts[p], v, options_, &weight);
+                weight /= share;
             }
+            if (!(weight > 0.0)) continue;
+            add_light(g, bp, t, leaf, weight, chosen, known, rays);
         }
     }
 }
