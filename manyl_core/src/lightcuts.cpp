@@ -420,12 +420,6 @@ double Lightcuts::member_sigma(const BoundPoint &bp, const LightTree &t, uint32_
 // [0, b_j] with b_j its bound, so σ_j ≤ b_j / 2 (the widest deviation in an interval); the
 // strata are independent: σ² = Σ σ_j².
 double Lightcuts::frontier_variance(const LightTree &t, uint32_t node, Vec3 unit) const {
-    if (settings_.estimate_depth == 0) {  // the node itself (the pixel rule's default)
-        const LightNode &nd = t.nodes[node];
-        if (nd.leaf()) return 0.0;
-        const double b = bound_luminance(scale_bound(unit, nd.intensity()));
-        return 0.25 * b * b;
-    }
     Frontier scratch;
     const Frontier &f = frontier_at(t, node, settings_.estimate_depth, &scratch);
     double variance = 0.0;
