@@ -75,7 +75,7 @@ inline double uniform01(uint64_t seed, uint64_t point, uint64_t draw) {
 ///
 /// Two bounds a level were most of the pixel rule's time, and far from the point they say
 /// little: lights of a node seen from many times its size differ in value by little but their
-/// intensity and distance. So from a node seen from kFarDraw × its box's diagonal (far_for_draw)
+/// intensity and distance. So from a node seen from kFarDraw × its box's diagonal (distance_decides)
 /// the descent goes by each child's luminance × a cheap bound of the receiver's cosθ / d²
 /// (far_importance: no material lobe, no emitter cosine), and from kVeryFar times as far a leaf
 /// is drawn ∝ luminance at once (sample_leaf). Both keep every light that counts with some
@@ -91,24 +91,22 @@ constexpr float kVeryFar = 4.f;
 /// … only for lights whose values the distance decides: omni lights that are not spots, and
 /// cosine emitters (no BSDF VPL lobe, no narrow spread) whose normals lie within this cone.
 constexpr float kFarDrawCone = 0.5f;
-/// … and at a glossy point of GGX α below this, from kFarDraw × this / α diagonals (its lobe
-/// is about α wide).
+/// … and at a glossy point of GGX α below this, from kFarDraw × this / α diagonals.
 constexpr float kFarDrawAlpha = 0.5f;
 
-/// Whether `nd` is seen from `bp` from at least `times` × kFarDraw × its box's diagonal, for
-/// lights and a material whose values the distance decides (above).
-inline bool far_for_draw(const BoundPoint &bp, LightKind kind, const LightNode &nd, float times = 1.f) {
+/// Whether the values of `nd`'s lights are decided by distance (above): omni lights that are
+/// not spots, cosine emitters within kFarDrawCone. A node's descendants hold a subset of its
+/// lights, so they are too.
+inline bool distance_decides(LightKind kind, const LightNode &nd) {
     if (kind == kDirectional) return false;
-    if (kind == kOriented) {
-        const Emitters &e = nd.emitters;
-        if (!(nd.normals.theta <= kFarDrawCone) || e.emission_max > 1.f || e.spread_tan_max > 0.f) return false;
-    } else if (nd.emitters.spots) {
-        return false;
-    }
-    const Vec3 d = vmax(vmax(nd.box.lo - bp.sp.p, bp.sp.p - nd.box.hi), Vec3{0.f, 0.f, 0.f});
-    float k = kFarDraw * times;
-    if (bp.sp.bsdf.glossy && bp.sp.bsdf.alpha < kFarDrawAlpha) k *= kFarDrawAlpha / std::max(bp.sp.bsdf.alpha, 1e-3f);
-    return length_squared(d) >= k * k * nd.box.diagonal_squared();
+    if (kind == kOmni) return !nd.emitters.spots;
+    const Emitters &e = nd.emitters;
+    return nd.normals.theta <= kFarDrawCone && !(e.emission_max > 1.f) && !(e.spread_tan_max > 0.f);
+}
+
+/// Squared distance from `p` to the box (0 inside it).
+inline float distance_squared_to_box(Vec3 p, const Box &box) {
+    return length_squared(vmax(vmax(box.lo - p, p - box.hi), Vec3{0.f, 0.f, 0.f}));
 }
 
 /// A far node's importance (sample_by_bound): its luminance × a bound of cosθ / d² over its box
@@ -119,24 +117,34 @@ inline bool far_for_draw(const BoundPoint &bp, LightKind kind, const LightNode &
 inline double far_importance(const BoundPoint &bp, const LightNode &nd) {
     const Vec3 n = bp.sp.n, c = (nd.box.lo + nd.box.hi) * 0.5f - bp.sp.p, h = (nd.box.hi - nd.box.lo) * 0.5f;
     const float above = dot(n, c) + std::abs(n.x) * h.x + std::abs(n.y) * h.y + std::abs(n.z) * h.z;
-    const Vec3 d = vmax(vmax(nd.box.lo - bp.sp.p, bp.sp.p - nd.box.hi), Vec3{0.f, 0.f, 0.f});
-    const double d2 = std::max(double(length_squared(d)), 1e-30);
+    const double d2 = std::max(double(distance_squared_to_box(bp.sp.p, nd.box)), 1e-30);
     const double cos_d = std::max(double(above), 0.0) + 1e-6 * std::sqrt(d2);  // rounding: never 0 where it counts
     return luminance(nd.intensity()) * cos_d / (d2 * std::sqrt(d2));
 }
 
 inline uint32_t sample_by_bound(const BoundPoint &bp, const LightTree &t, uint32_t node, double u,
                                 const ShadingOptions &options, double *weight) {
+    // The distances (in box diagonals) from which a node is far and very far; a glossy point of
+    // α < kFarDrawAlpha needs kFarDrawAlpha / α times more (its lobe is about α wide).
+    float k_far = kFarDraw, k_very_far = kFarDraw * kVeryFar;
+    if (bp.sp.bsdf.glossy && bp.sp.bsdf.alpha < kFarDrawAlpha) {
+        const float glossy = kFarDrawAlpha / std::max(bp.sp.bsdf.alpha, 1e-3f);
+        k_far *= glossy;
+        k_very_far *= glossy;
+    }
     double w = 1.0;
     bool far = false;
     while (!t.nodes[node].leaf()) {
         const LightNode &nd = t.nodes[node];
-        far = far || far_for_draw(bp, t.kind, nd);
-        if (far && far_for_draw(bp, t.kind, nd, kVeryFar)) {
-            double wl = 0.0;
-            const uint32_t leaf = sample_leaf(t, node, u, &wl);
-            *weight = w * wl;
-            return leaf;
+        if (far || distance_decides(t.kind, nd)) {
+            const float d2 = distance_squared_to_box(bp.sp.p, nd.box), diagonal2 = nd.box.diagonal_squared();
+            far = far || d2 >= k_far * k_far * diagonal2;
+            if (far && d2 >= k_very_far * k_very_far * diagonal2) {
+                double wl = 0.0;
+                const uint32_t leaf = sample_leaf(t, node, u, &wl);
+                *weight = w * wl;
+                return leaf;
+            }
         }
         double b[2];
         for (int k = 0; k < 2; ++k) {
