@@ -282,7 +282,7 @@ float spread_bound(const Emitters &e, float cos_emit) {
 
 Emitters leaf_emitters(const PointLights &lights, size_t i) {
     Emitters e;
-    if (lights.kind[i] == kOmni) e.spots = !lights.cone_cos.empty() && lights.cone_cos[i] >= -1.f;
+    if (lights.kind[i] == kOmni) e.spots = lights.spot(i);
     if (lights.kind[i] != kOriented) return e;
     const float r = lights.footprint.empty() ? 0.f : footprint_radius(lights.footprint[i]);
     if (r > 0.f) {

@@ -56,14 +56,14 @@ Cone leaf_cone(const PointLights &lights, size_t i, LightKind kind) {
         const bool bsdf_vpl = !lights.material.empty() && lights.material[i] >= 0;
         return Cone::around(normalize(lights.dir(i)), bsdf_vpl ? 0.5f * kPi : 0.f);
     }
-    if (kind == kOmni && lights.cone_cos[i] >= -1.f)
+    if (kind == kOmni && lights.spot(i))
         return Cone::around(normalize(lights.dir(i)), std::acos(std::min(lights.cone_cos[i], 1.f)));
     return Cone::around({0.f, 0.f, 1.f}, kPi);
 }
 
 bool all_spots(const PointLights &lights, const std::vector<uint32_t> &chosen) {
     for (uint32_t i : chosen)
-        if (!(lights.cone_cos[i] >= -1.f)) return false;
+        if (!lights.spot(i)) return false;
     return true;
 }
 

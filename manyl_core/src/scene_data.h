@@ -55,6 +55,8 @@ struct PointLights {
     size_t size() const { return kind.size(); }
     Vec3 pos(size_t i) const { return Vec3::load(&position[3 * i]); }
     Vec3 dir(size_t i) const { return Vec3::load(&direction[3 * i]); }
+    /// Whether light i has a cone (a spot: cone_cos ≥ -1; -2 means none).
+    bool spot(size_t i) const { return cone_cos[i] >= -1.f; }
     Vec3 power(size_t i) const { return Vec3::load(&intensity[3 * i]); }
 };
 
