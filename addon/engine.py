@@ -98,7 +98,7 @@ def render_settings(props, threads: int = 0, scene=None) -> manyl_core.RenderSet
         error_rule=ERROR_RULE_NAMES[props.error_rule], mdlc_error_rule=ERROR_RULE_NAMES[props.mdlc_error_rule],
         share_cut=props.share_cut, rows=props.rows, columns=props.columns,
         light_budget=props.light_budget, indirect=props.indirect, vpls=props.vpls, bounces=bounces, clamp=clamp,
-        spp=props.spp, seed=props.seed)
+        spp=props.spp, edge_spp=props.edge_spp, edge_contrast=props.edge_contrast, seed=props.seed)
 
 
 def write_passes(result, output) -> None:
@@ -136,6 +136,9 @@ def stats_line(stats: dict, cut: float | None = None) -> str:
     names = [name for key, name in (("lights", "lights"), ("prepared", "trees")) if reused.get(key)]
     if names:
         parts.append(" and ".join(names) + " reused")
+    edge = stats.get("edge_sampling")
+    if isinstance(edge, dict):
+        parts.append(f"edge samples on {100 * edge['fraction']:.1f} % of pixels")
     m = stats.get("measured_error")
     if m:
         parts.append(f"error {100 * m['mean_rel_err']:.2f} % mean, {100 * m['rel_rmse']:.2f} % RMSE, "

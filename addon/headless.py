@@ -43,7 +43,10 @@ def parse_args(argv):
     p.add_argument("--bounces", type=int, help="indirect bounces (default: the scene's, else its Cycles diffuse bounces)")
     p.add_argument("--clamp", type=float, help="bound on cos/d² of VPLs (0 = off; default: the scene's, else "
                                                "derived from the VPL footprint)")
-    p.add_argument("--spp", type=int, help="camera samples per pixel")
+    p.add_argument("--spp", type=int, help="camera samples per pixel; given, it is every pixel's (--spp 1: "
+                                           "the pixel centre alone, no edge samples)")
+    p.add_argument("--edge-spp", type=int, help="with --spp 1 (the default): camera samples of a pixel on "
+                                                "an edge (0 = off; default: the scene's, else 9)")
     p.add_argument("--seed", type=int, help="random seed")
     p.add_argument("--threads", type=int,
                    help="tiles rendered at once (default: the scene's render threads; auto = every core)")
@@ -83,13 +86,16 @@ def apply_settings(scene, args) -> None:
         props.threshold = checked(props, "threshold", args.threshold, "--threshold", scale=100.0)
     for flag, name in (("max_cut", "max_cut"), ("rows", "rows"), ("columns", "columns"),
                        ("lights", "light_budget"), ("indirect", "indirect"), ("vpls", "vpls"),
-                       ("bounces", "bounces"), ("clamp", "clamp"), ("spp", "spp"), ("seed", "seed")):
+                       ("bounces", "bounces"), ("clamp", "clamp"), ("spp", "spp"), ("edge_spp", "edge_spp"),
+                       ("seed", "seed")):
         value = getattr(args, flag)
         if value is None:
             continue
         if not isinstance(value, bool):
             value = checked(props, name, value, "--" + flag.replace("_", "-"))
         setattr(props, name, value)
+    if args.spp is not None and args.edge_spp is None:
+        props.edge_spp = 0   # --spp N: N samples at every pixel, as before edge samples existed
     if not props.indirect and (args.vpls is not None or args.bounces is not None):
         flags = " and ".join(f for f, v in (("--vpls", args.vpls), ("--bounces", args.bounces)) if v is not None)
         print(f"warning: {flags} has no effect: indirect light is off in this scene (add --indirect)",
@@ -196,6 +202,10 @@ def summary(stats: dict) -> str:
     if cut is not None:
         line += f", average cut {cut:.1f}"
     lines.append(line)
+    edge = stats.get("edge_sampling")
+    if isinstance(edge, dict):
+        lines.append(f"edge samples: {edge['edge_pixels']:,} pixels ({100 * edge['fraction']:.1f} %) got up to "
+                     f"{edge['edge_spp']} filter samples, {edge['samples_per_pixel']:.2f} a pixel on average")
     times = stats.get("times_s") or {}
     if times:
         lines.append("time: " + ", ".join(f"{k} {v:.2f} s" for k, v in times.items()))

@@ -74,6 +74,16 @@ class ManylightsSettings(bpy.types.PropertyGroup):
         name="Samples", default=1, min=1, soft_max=64,
         description="Camera samples per pixel (anti-aliasing); each sample is shaded, so the time "
                     "grows in proportion")
+    edge_spp: IntProperty(
+        name="Edge Samples", default=9, min=0, soft_max=64,
+        description="Anti-aliasing where the image needs it (with Samples 1): a pixel whose value differs "
+                    "from a neighbour's by more than the edge contrast gets this many camera samples "
+                    "(4 for a weak edge), spread by the scene's pixel filter; every other pixel keeps its "
+                    "centre sample. 0 or 1 = off")
+    edge_contrast: FloatProperty(
+        name="Edge Contrast", default=0.2, min=0.01, max=0.99,
+        description="Edge samples: the contrast |a - b| / (a + b) between neighbouring pixels above which "
+                    "a pixel gets them (0.2: one is 1.5× the other). Lower finds more edges and costs more")
     seed: IntProperty(name="Seed", default=0, min=0,
                       description="Seed of every random choice (representatives, rows, VPL paths); the same seed "
                                   "renders the same image")

@@ -60,6 +60,10 @@ class MANYL_PT_render(bpy.types.Panel):
         col = layout.column()
         col.prop(s, "light_budget")
         col.prop(s, "spp")
+        sub = col.column()
+        sub.active = s.spp == 1
+        sub.prop(s, "edge_spp")
+        sub.prop(s, "edge_contrast")
         col.prop(s, "seed")
 
 

@@ -97,6 +97,27 @@ def test04b_summary_is_short_for_thousands_of_emitters():
     assert len(text) < 1500 and "average cut 12.5" in text and "and 35 more" in text
 
 
+def test04c_edge_samples_by_default_and_spp_flags(scene, tmp_path):
+    """Anti-aliasing by default (edges.py): the panel's Edge Samples is 9, and a headless render
+    with no sample flags uses it; `--spp N` keeps meaning N samples at every pixel (--spp 1: the
+    centres alone) unless --edge-spp is given too."""
+    from addon.headless import apply_settings, parse_args
+    s = scene.manyl
+    assert (s.spp, s.edge_spp) == (1, 9) and engine.render_settings(s, scene=scene).edge_samples() == 9
+    apply_settings(scene, parse_args(["--spp", "1"]))
+    assert (s.spp, s.edge_spp) == (1, 0) and engine.render_settings(s, scene=scene).edge_samples() == 0
+    apply_settings(scene, parse_args(["--spp", "1", "--edge-spp", "4"]))
+    assert engine.render_settings(s, scene=scene).edge_samples() == 4
+    stats = tmp_path / "s.json"
+    result = subprocess.run([sys.executable, "-m", "addon.headless", "-o", str(tmp_path / "e.exr"), "--resolution",
+                             "48x48", "--method", "lightcuts", "--stats", str(stats)],
+                            cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    edge = json.loads(stats.read_text())["edge_sampling"]
+    assert edge["edge_spp"] == 9 and 0 < edge["fraction"] < 0.8, edge
+    assert "edge samples" in result.stdout
+
+
 def test05_headless_rejects_bad_flags(tmp_path):
     result = subprocess.run([sys.executable, "-m", "addon.headless", "--resolution", "big"],
                             cwd=ROOT, capture_output=True, text=True, timeout=120)

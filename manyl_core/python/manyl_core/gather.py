@@ -68,6 +68,12 @@ class GatherBuffer:
     def subset(self, index: np.ndarray) -> "GatherBuffer":
         return GatherBuffer(**{k: getattr(self, k)[index] for k in self.__dataclass_fields__})
 
+    @staticmethod
+    def concat(parts: list["GatherBuffer"]) -> "GatherBuffer":
+        """The entries of `parts`, one after another."""
+        return GatherBuffer(**{k: np.concatenate([getattr(p, k) for p in parts])
+                               for k in GatherBuffer.__dataclass_fields__})
+
     def groups(self, pixel_count: int) -> np.ndarray:
         """A key per entry that groups the entries one pixel estimate may share (mdlc's gather
         tree): the pixel for a camera ray's own hits, a key of its own for each path entry
@@ -157,18 +163,24 @@ def filter_offsets(table: np.ndarray, u: np.ndarray) -> np.ndarray:
     return (1.0 - t) * table[index] + t * table[np.minimum(index + 1, len(table) - 1)]
 
 
-def sample_keys(pixels: np.ndarray, spp: int) -> np.ndarray:
-    """The image-wide key of each camera sample of `pixels`, pixel·spp + sample (in
-    pixel_samples' order): what its hash streams and path ids derive from."""
-    return np.repeat(pixels, spp) * spp + np.tile(np.arange(spp), len(pixels))
+def sample_keys(pixels: np.ndarray, spp: int, stride: int | None = None) -> np.ndarray:
+    """The image-wide key of each camera sample of `pixels`, pixel·stride + sample (in
+    pixel_samples' order; stride: spp unless given): what its hash streams and path ids derive
+    from. An edge-sampled render (edges.py) gives its one-sample pixels the stride of its
+    filtered ones, so no two samples of the image share a key."""
+    stride = spp if stride is None else stride
+    if stride < spp:
+        raise ValueError(f"sample key stride {stride} is below the {spp} samples per pixel")
+    return np.repeat(pixels, spp) * stride + np.tile(np.arange(spp), len(pixels))
 
 
 def pixel_samples(pixels: np.ndarray, spp: int, seed: int, pixel_filter: str = "box",
-                  filter_width: float = 1.0):
+                  filter_width: float = 1.0, key_stride: int | None = None):
     """(pixel of each sample, offset_x, offset_y from the pixel's corner): one sample at the
     centre for spp = 1, else stratified filter samples u (a k×k grid when spp is a square, else
     jittered strata along x; the jitter a hash of (seed, pixel, sample)) mapped through the
-    pixel filter's table (filter_table), as Cycles samples its pixel filter."""
+    pixel filter's table (filter_table), as Cycles samples its pixel filter. `key_stride`: the
+    samples' keys' stride (sample_keys), which the jitter hashes."""
     pixels = np.asarray(pixels, np.int64)
     if spp == 1:
         return pixels, np.full(len(pixels), 0.5), np.full(len(pixels), 0.5)
@@ -179,7 +191,7 @@ def pixel_samples(pixels: np.ndarray, spp: int, seed: int, pixel_filter: str = "
     else:
         sx, sy, nx, ny = np.arange(spp), np.zeros(spp, np.int64), spp, 1
     n = len(pixels)
-    key = sample_keys(pixels, spp) * 2
+    key = sample_keys(pixels, spp, key_stride) * 2
     ux = (np.tile(sx, n) + hashed_uniform(seed, key)) / nx
     uy = (np.tile(sy, n) + hashed_uniform(seed, key + 1)) / ny
     if pixel_filter == "box":
@@ -191,21 +203,21 @@ def pixel_samples(pixels: np.ndarray, spp: int, seed: int, pixel_filter: str = "
 
 def gather_points(scene: Scene, tracer: Tracer, pixels: np.ndarray | None = None, spp: int = 1,
                   seed: int = 0, pixel_filter: str = "box", filter_width: float = 1.0,
-                  limits: PathLimits | None = None) -> GatherBuffer:
+                  limits: PathLimits | None = None, key_stride: int | None = None) -> GatherBuffer:
     """Trace `spp` camera rays per pixel (one through the centre for spp = 1, else placed by
     the pixel filter, pixel_samples) and shade-prepare the hits. Each sample weighs 1/spp of
     its pixel. Rays that hit mirrors or glass continue within `limits` (Cycles' defaults when
-    None; specular.py)."""
+    None; specular.py). `key_stride`: the samples' keys' stride (sample_keys)."""
     cam = scene.camera
     limits = limits or PathLimits()
     all_px, all_py = pixel_grid(cam)
     pixels = np.arange(cam.width * cam.height) if pixels is None else np.asarray(pixels, np.int64)
-    pixel, ox, oy = pixel_samples(pixels, spp, seed, pixel_filter, filter_width)
+    pixel, ox, oy = pixel_samples(pixels, spp, seed, pixel_filter, filter_width, key_stride)
     px = np.floor(all_px[pixel]) + ox
     py = np.floor(all_py[pixel]) + oy
     origins, directions, tmax = camera_rays(cam, px, py)
     n = len(pixel)
-    key = sample_keys(pixels, spp)
+    key = sample_keys(pixels, spp, key_stride)
     table = SpecularTable(scene.materials)
     emit = np.array([m.emission for m in scene.materials], np.float32)
     # The state of the rays in flight (the camera rays, then each generation of continuations).

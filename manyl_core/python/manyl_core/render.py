@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import _core, memory, reuse
+from .edges import neighbour_contrast, pixel_values, samples_for, with_ring
 from .gather import GatherBuffer, gather_points
 from .light_arrays import luminance
 from .materials import core_materials, has_glossy_lobe, make_materials, material_rows, textured_rows  # noqa: F401 (make_materials: re-exported)
@@ -43,6 +44,17 @@ BASE_PASSES = {name: spec[0] for name, spec in PASSES.items() if name not in _ME
 
 class RenderCancelled(Exception):
     """Raised inside a tile when the user stopped the render."""
+
+
+@dataclass
+class _Shaded:
+    """Part of a tile's result: `gather`'s entries go into the gather passes (emission, normal,
+    depth), `sub`'s shaded entries where `keep` (None: all) into the method's; `client` ran them
+    (None: no entry sees geometry)."""
+    gather: GatherBuffer
+    sub: GatherBuffer | None = None
+    client: object = None
+    keep: np.ndarray | None = None
 
 
 @dataclass
@@ -154,6 +166,10 @@ class Renderer:
             lights, light_stats = kept.lights, kept.light_stats
             self.skipped.append("light generation: reused from the previous render (unchanged scene)")
         method = resolve_method(settings, len(lights))
+        # Edge sampling (edges.py) needs tiles: a whole-image method (MRCS) renders the centres.
+        self.edge_spp = settings.edge_samples() if not method.whole_image and len(lights) > 0 else 0
+        # … and each pixel's camera samples (1: its centre), as the tiles chose them.
+        self.pixel_spp = np.ones(cam.width * cam.height, np.uint8) if self.edge_spp else None
         for name, channels in {**BASE_PASSES, **dict(method.passes)}.items():
             out.passes[name] = np.zeros((h, w, channels), np.float32)
         out.passes["Depth"][:] = 1e10
@@ -226,7 +242,9 @@ class Renderer:
             "vpl": light_stats.vpl, "clamp": clamp,
             "clamp_source": "user" if settings.clamp is not None else "auto: VPL spacing",
             "pixels": w * h, "region": out.region, "spp": settings.spp, "seed": settings.seed,
-            "pixel_filter": [settings.pixel_filter, settings.filter_width] if settings.spp > 1 else "pixel centre",
+            "pixel_filter": ([settings.pixel_filter, settings.filter_width]
+                             if settings.samples_per_pixel_at_most() > 1 else "pixel centre"),
+            "edge_sampling": self._edge_stats(method),
             "threads": settings.worker_threads(),
             "gather_points": hits,
             "shadow_rays": totals["shadow_rays"],
@@ -284,7 +302,7 @@ class Renderer:
             image_chunk = self._image_pixels(chunk, w)
             slot = np.full(self.scene.camera.width * self.scene.camera.height, -1, np.int64)
             slot[image_chunk] = np.arange(len(chunk))
-            sub = gather_points(self.scene, self.tracer, pixels=image_chunk, **s.camera_samples())
+            sub = self.camera_gather(image_chunk)
             sub = sub.subset(np.flatnonzero(sub.hit))
             sub_ctx, core = core_inputs(ctx, sub)
             client = _core.Exhaustive(ctx.core_lights, core, sub_ctx.materials, ctx.options)
@@ -307,6 +325,47 @@ class Renderer:
                 "rel_rmse": float(np.sqrt(np.sum((img - ref) ** 2) / max(np.sum(ref ** 2), 1e-300))),
                 "frac_over_threshold": float(np.mean(rel > threshold)), "threshold": float(threshold),
                 "seconds": time.perf_counter() - t0}
+
+    def camera_gather(self, pixels: np.ndarray) -> GatherBuffer:
+        """The gather points of image `pixels` as this render sampled them: settings'
+        camera_samples(), or with edge sampling each pixel's samples as its tile chose them
+        (pixel_spp)."""
+        if not self.edge_spp:
+            return gather_points(self.scene, self.tracer, pixels=pixels, **self.settings.camera_samples())
+        pixels = np.asarray(pixels, np.int64)
+        return GatherBuffer.concat(self._edge_gathers(pixels, self.pixel_spp[pixels]))
+
+    def _edge_gathers(self, pixels: np.ndarray, counts: np.ndarray) -> list[GatherBuffer]:
+        """Edge sampling's gather points of `pixels` with `counts` camera samples each: the
+        centre where 1, else that many filter samples; one buffer per count, the centres first.
+        Every sample's key has edge_spp's stride (sample_keys), so none is another's."""
+        s = self.settings
+        out = []
+        for n in np.unique(counts):
+            samples = dict(s.camera_samples(), spp=int(n)) if n > 1 else dict(spp=1, seed=s.seed,
+                                                                           limits=s.path_limits())
+            out.append(gather_points(self.scene, self.tracer, pixels=pixels[counts == n], key_stride=self.edge_spp,
+                                     **samples))
+        return out
+
+    def _edge_stats(self, method) -> dict | str:
+        """stats["edge_sampling"]: what edge sampling did, or why it did not run."""
+        s = self.settings
+        if self.edge_spp:
+            pixels = (self.region[2] - self.region[0]) * (self.region[3] - self.region[1])
+            counts = self.pixel_spp[region_pixels(self.region, self.scene.camera.width)]
+            flagged = int(np.sum(counts > 1))
+            return {"edge_spp": self.edge_spp, "contrast": s.edge_contrast, "edge_pixels": flagged,
+                    "fraction": flagged / max(pixels, 1),
+                    "pixels_by_samples": {int(n): int(np.sum(counts == n)) for n in np.unique(counts)},
+                    "samples_per_pixel": float(counts.mean()) if len(counts) else 0.0}
+        if s.edge_spp <= 1:
+            return "off"
+        if s.spp > 1:
+            return f"off: spp {s.spp} filter-samples every pixel"
+        if method.whole_image:
+            return f"off: {method.name} renders the whole image at once (its pixel centres); set spp for filter samples"
+        return "off: the scene has no lights"
 
     def _local(self, pixel: np.ndarray):
         """(row, column) in the output of image pixels (gather points keep image indices: MRCS
@@ -357,16 +416,11 @@ class Renderer:
                     self._prepare(method, ctx, kept)
                     prepared.append(True)
 
-        def shade(i):
-            t0 = time.perf_counter()
-            if gathers is None:
-                gather = gather_points(scene, self.tracer, pixels=tiles[i], **settings.camera_samples())
-            else:
-                gather = gathers[i]
-            seconds = time.perf_counter() - t0
+        def run_method(gather):
+            """(the entries that see geometry, the client that shaded them), or (None, None)."""
             samples = np.flatnonzero(gather.hit)
             if len(samples) == 0 or method is None:
-                return gather, None, None, seconds
+                return None, None
             if stop.is_set():
                 raise RenderCancelled()
             ensure_prepared()
@@ -374,22 +428,64 @@ class Renderer:
             tile_ctx, core = core_inputs(ctx, sub)
             client = method.client_for(tile_ctx, sub, core)
             drive(client, self.visibility, stop)
-            return gather, sub, client, seconds
+            return sub, client
 
-        def collect(gather, sub, client, seconds):
-            self._write_gather_passes(out, gather)
+        def shade(i):
+            t0 = time.perf_counter()
+            if self.edge_spp:
+                return shade_edges(tiles[i], t0)
+            gather = gather_points(scene, self.tracer, pixels=tiles[i], **settings.camera_samples()) \
+                if gathers is None else gathers[i]
+            seconds = time.perf_counter() - t0
+            return [_Shaded(gather, *run_method(gather))], seconds, None
+
+        def shade_edges(tile, t0):
+            """Edge sampling (edges.py): the tile's and a one-pixel ring's centres, the contrast
+            test, then edge_spp filter samples of the flagged pixels."""
+            cam = scene.camera
+            known = with_ring(tile, cam.width, cam.height)
+            centre = self._edge_gathers(known, np.ones(len(known), np.int64))[0]
+            seconds = time.perf_counter() - t0
+            sub, client = run_method(centre)
+            shaded = (np.zeros(0, np.int64), np.zeros((0, 3))) if client is None else (
+                sub.pixel, (np.asarray(client.direct) + np.asarray(client.indirect)) * sub.throughput
+                * sub.weight[:, None])
+            values = pixel_values(known, centre.pixel, centre.weight, centre.emission, *shaded)
+            contrast = neighbour_contrast(tile, known, values, cam.width, cam.height)
+            counts = samples_for(contrast, settings.edge_contrast, self.edge_spp)
+            centres = tile[counts == 1]   # the ring's and the edge pixels' centres are dropped
+            parts = [_Shaded(centre.subset(np.flatnonzero(np.isin(centre.pixel, centres))), sub, client,
+                             None if sub is None else np.isin(sub.pixel, centres))]
+            edge = counts > 1
+            if edge.any():
+                t1 = time.perf_counter()
+                filtered = self._edge_gathers(tile[edge], counts[edge])
+                seconds += time.perf_counter() - t1
+                parts.extend(_Shaded(g, *run_method(g)) for g in filtered)
+            return parts, seconds, (tile, counts)
+
+        def collect(parts, seconds, edges):
             totals["gather_s"] += seconds
-            if client is None:
-                return
-            totals["gather_points"] += len(sub)
-            py, px = self._local(sub.pixel)
-            wt = sub.weight[:, None]
-            path_wt = wt * sub.throughput  # through mirrors and glass (gather.py)
-            np.add.at(out.passes["Direct"], (py, px), client.direct * path_wt)
-            np.add.at(out.passes["Indirect"], (py, px), client.indirect * path_wt)
+            if edges is not None:   # this tile's sample counts (a tile rendered again replaces them)
+                self.pixel_spp[edges[0]] = edges[1]
+            for part in parts:
+                self._write_gather_passes(out, part.gather)
+                if part.client is not None:
+                    add_shaded(part.sub, part.client, part.keep)
+
+        def add_shaded(sub, client, keep):
+            index = slice(None) if keep is None else np.flatnonzero(keep)
+            pixel, weight, throughput = sub.pixel[index], sub.weight[index], sub.throughput[index]
+            totals["gather_points"] += len(pixel)
+            py, px = self._local(pixel)
+            wt = weight[:, None]
+            path_wt = wt * throughput  # through mirrors and glass (gather.py)
+            np.add.at(out.passes["Direct"], (py, px), np.asarray(client.direct)[index] * path_wt)
+            np.add.at(out.passes["Indirect"], (py, px), np.asarray(client.indirect)[index] * path_wt)
             for name, values in method.extra(client).items():
-                np.add.at(out.passes[name], (py, px), np.asarray(values, np.float32).reshape(len(sub), -1) * wt)
-            totals["shadow_rays"] += client.shadow_rays
+                values = np.asarray(values, np.float32).reshape(len(sub), -1)[index]
+                np.add.at(out.passes[name], (py, px), values * wt)
+            totals["shadow_rays"] += client.shadow_rays   # the ring's and dropped centres' too: they were traced
             out.stats["shadow_rays"] = totals["shadow_rays"]
             totals["clamped"] += client.clamped
             totals["clamped_energy_removed"] += client.clamped_energy_removed

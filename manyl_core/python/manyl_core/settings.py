@@ -65,6 +65,13 @@ class RenderSettings:
     pixel_filter: str = "box"     # spp > 1: Cycles' pixel filter, box | gaussian | blackman_harris
     filter_width: float = 1.0     # … its width in pixels (the add-on takes the scene's Cycles film
                                   # settings: Blackman-Harris 1.5 by default; box is always 1)
+    # Edge sampling (edges.py), with spp = 1: every pixel's centre is shaded, and a pixel whose
+    # centre value differs from a neighbour's by more than edge_contrast (|a − b| / (a + b), in
+    # some channel) gets edge_spp filter samples instead. 0 = off (the pixel centres alone). The
+    # add-on's panel and build.py render default to 16 (anti-aliasing by default); RenderSettings
+    # keeps 0, the plain centre samples, for scripts and the tests that compare methods pixel by pixel.
+    edge_spp: int = 0
+    edge_contrast: float = 0.2
     tile_size: int = 64           # pixels per tile side
     threads: int = 0              # tiles rendered at once; 0 = every core (VPL tracing: vpl.TRACE_THREADS)
     seed: int = 0
@@ -80,7 +87,7 @@ class RenderSettings:
             raise ValueError(f"unknown method {self.method!r}; one of {', '.join(METHODS)}")
         for name, low in (("max_cut", 1), ("rows", 1), ("columns", 1), ("mrcs_slices", 0), ("light_budget", 1),
                           ("vpls", 0), ("bounces", 0), ("max_bounces", 0), ("glossy_bounces", 0),
-                          ("transmission_bounces", 0), ("specular_splits", 0), ("error_pixels", 0), ("spp", 1), ("tile_size", 1), ("threads", 0)):
+                          ("transmission_bounces", 0), ("specular_splits", 0), ("error_pixels", 0), ("spp", 1), ("edge_spp", 0), ("tile_size", 1), ("threads", 0)):
             value = getattr(self, name)
             if int(value) != value or value < low:
                 raise ValueError(f"{name} must be an integer ≥ {low}, got {value!r}")
@@ -92,6 +99,8 @@ class RenderSettings:
             raise ValueError(f"pixel_filter must be one of {', '.join(PIXEL_FILTERS)}, got {self.pixel_filter!r}")
         if not (math.isfinite(self.filter_width) and self.filter_width > 0.0):
             raise ValueError(f"filter_width must be a finite number > 0 (pixels), got {self.filter_width!r}")
+        if not (math.isfinite(self.edge_contrast) and 0.0 < self.edge_contrast < 1.0):
+            raise ValueError(f"edge_contrast must be in (0, 1), got {self.edge_contrast!r}")
         if not self.error_budget > 0.0:
             raise ValueError(f"error_budget must be > 0, got {self.error_budget!r}")
         if self.error_z is not None and not (math.isfinite(self.error_z) and self.error_z > 0.0):
@@ -120,10 +129,19 @@ class RenderSettings:
         return (depth if self.estimate_depth is None else self.estimate_depth,
                 z if self.error_z is None else self.error_z)
 
+    def edge_samples(self) -> int:
+        """The filter samples of an edge pixel (edges.py): edge_spp with spp = 1 and
+        edge_spp > 1, else 0 (no edge sampling: spp samples every pixel)."""
+        return self.edge_spp if self.spp == 1 and self.edge_spp > 1 else 0
+
+    def samples_per_pixel_at_most(self) -> int:
+        """The most camera samples one pixel may get (spp, or edge_spp where edge sampling is on)."""
+        return max(self.spp, self.edge_samples())
+
     def tile_side(self) -> int:
         """Pixels per tile side: `tile_size`, smaller when there are many samples per pixel, so
         that a tile's gather points (made tile by tile) stay within MAX_TILE_SAMPLES."""
-        return max(1, min(self.tile_size, math.isqrt(MAX_TILE_SAMPLES // self.spp)))
+        return max(1, min(self.tile_size, math.isqrt(MAX_TILE_SAMPLES // self.samples_per_pixel_at_most())))
 
     def camera_samples(self) -> dict:
         """gather_points' keyword arguments for this render's camera samples."""

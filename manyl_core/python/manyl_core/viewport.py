@@ -65,7 +65,7 @@ def stage_settings(settings: RenderSettings, coarse: bool, pixels: int) -> Rende
         staged = settings
     else:
         method = "lightcuts" if settings.method == "mdlc" else settings.method
-        staged = replace(settings, spp=1, method=method,
+        staged = replace(settings, spp=1, edge_spp=0, method=method,
                          threshold=max(settings.threshold, COARSE_THRESHOLD),
                          max_cut=min(settings.max_cut, COARSE_MAX_CUT),
                          rows=min(settings.rows, 100), columns=min(settings.columns, 300))
