@@ -78,7 +78,7 @@ class ManylightsSettings(bpy.types.PropertyGroup):
         name="Edge Samples", default=9, min=0, soft_max=64,
         description="Anti-aliasing where the image needs it (with Samples 1): a pixel whose value differs "
                     "from a neighbour's by more than the edge contrast gets this many camera samples "
-                    "(4 for a weak edge), spread by the scene's pixel filter; every other pixel keeps its "
+                    "(4 for a weak edge, contrast within 2.5× the threshold), spread by the scene's pixel filter; every other pixel keeps its "
                     "centre sample. 0 or 1 = off")
     edge_contrast: FloatProperty(
         name="Edge Contrast", default=0.2, min=0.01, max=0.99,

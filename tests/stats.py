@@ -95,3 +95,22 @@ def z_test(samples: np.ndarray, expected: np.ndarray, alpha: float = 1e-3) -> di
     threshold = t_quantile(1.0 - alpha / (2 * z.size), n - 1)
     worst = float(np.max(np.abs(z))) if z.size else 0.0
     return {"passed": bool(worst <= threshold), "z": z, "threshold": threshold, "worst": worst}
+
+
+def sharp_edges(reference) -> tuple[np.ndarray, np.ndarray]:
+    """(edge, flat) masks of an H×W×3 reference image: a pixel is on a sharp edge when its 3×3
+    neighbourhood's luminance spans more than 1.5× (dark pixels floored at 1e-3 of the mean);
+    flat pixels are the others brighter than 5 % of the mean."""
+    lr = luminance(reference)
+    h, w = lr.shape
+    pad = np.pad(lr, 1, mode="edge")
+    windows = np.stack([pad[i:i + h, j:j + w] for i in range(3) for j in range(3)])
+    edges = windows.max(axis=0) > 1.5 * np.maximum(windows.min(axis=0), 1e-3 * lr.mean())
+    return edges, ~edges & (lr > 0.05 * lr.mean())
+
+
+def edge_error(image, reference, pixels) -> float:
+    """Mean absolute luminance difference from `reference` over `pixels`, relative to the
+    reference's mean there (edge pixels include black ones, whose own relative error is noise)."""
+    lo, lr = luminance(image)[pixels], luminance(reference)[pixels]
+    return float(np.mean(np.abs(lo - lr)) / lr.mean())

@@ -3,13 +3,12 @@ camera samples by the scene's Cycles film filter, so silhouette and shadow edges
 Cycles' — closer to Cycles there than the box filter the renderer used before."""
 import math
 
-import numpy as np
 import pytest
 
 import blender_render as br
 import cycles_reference as cr
 from blend_scenes.make_light_scenes import diffuse_material
-from stats import luminance
+from stats import edge_error, sharp_edges
 
 CYCLES_SAMPLES = 1024
 
@@ -28,13 +27,6 @@ def edge_scene(scene):
     scene.manyl.indirect = False
 
 
-def edge_error(image, cycles, pixels):
-    """Mean absolute luminance difference from Cycles over `pixels`, relative to Cycles' mean
-    there (edge pixels include black ones, whose own relative error would be noise)."""
-    lo, lc = luminance(image)[pixels], luminance(cycles)[pixels]
-    return float(np.mean(np.abs(lo - lc)) / lc.mean())
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("kind,width", [("BLACKMAN_HARRIS", 1.5), ("GAUSSIAN", 1.5)])
 def test01_edges_agree_with_cycles_better_than_the_box_filter(scene, kind, width):
@@ -51,11 +43,7 @@ def test01_edges_agree_with_cycles_better_than_the_box_filter(scene, kind, width
     ours = br.render_array(scene, "MANYLIGHTS")
     scene.cycles.pixel_filter_type = "BOX"
     box = br.render_array(scene, "MANYLIGHTS")
-    lc = luminance(cycles)
-    pad = np.pad(lc, 1, mode="edge")
-    windows = np.stack([pad[i:i + lc.shape[0], j:j + lc.shape[1]] for i in range(3) for j in range(3)])
-    edges = windows.max(axis=0) > 1.5 * np.maximum(windows.min(axis=0), 1e-3 * lc.mean())
-    flat = ~edges & (lc > 0.05 * lc.mean())
+    edges, flat = sharp_edges(cycles)
     e_bh, e_box = edge_error(ours, cycles, edges), edge_error(box, cycles, edges)
     f_bh, f_box = edge_error(ours, cycles, flat), edge_error(box, cycles, flat)
     print(f"edge pixels {int(edges.sum())}: mean abs. difference / mean, {kind} {e_bh:.4f}, box {e_box:.4f}; "

@@ -11,7 +11,7 @@ import manyl_core as mc
 from manyl_core.edges import neighbour_contrast, samples_for, with_ring
 from manyl_core.render import Renderer
 from scenes import cornell_box
-from stats import luminance
+from stats import edge_error, sharp_edges
 
 W, H = 40, 32
 
@@ -42,7 +42,7 @@ def test01_contrast_finds_both_sides_of_a_step_and_nothing_else():
 
 
 def test02_samples_grow_with_the_contrast():
-    n = samples_for(np.array([0.0, 0.2, 0.21, 0.4, 0.41, 1.0]), 0.2, 9)
+    n = samples_for(np.array([0.0, 0.2, 0.21, 0.5, 0.51, 1.0]), 0.2, 9)
     assert n.tolist() == [1, 1, 4, 4, 9, 9]
     assert samples_for(np.array([0.3, 0.5]), 0.2, 2).tolist() == [2, 2]   # never above edge_spp
 
@@ -91,7 +91,7 @@ def test04_edge_pixels_are_a_uniform_render_and_the_others_its_centres(box):
             q = pad[1 + dy:1 + dy + H, 1 + dx:1 + dx + W]
             total = v + q
             contrast = np.maximum(contrast, np.where(total > 0, np.abs(v - q) / np.where(total > 0, total, 1), 0).max(2))
-    expected = np.where(contrast > 0.4, 9, np.where(contrast > 0.2, 4, 1))
+    expected = np.where(contrast > 0.5, 9, np.where(contrast > 0.2, 4, 1))
     assert np.mean(n == expected) > 0.995, np.argwhere(n != expected)
     assert 0.05 < np.mean(n > 1) < 0.8 and np.sum(n == 1) > 0.2 * W * H
 
@@ -130,14 +130,10 @@ def test07_edges_converge_to_the_filtered_image(box):
     ref = mc.render(box, settings(spp=64)).passes["Combined"][..., :3]
     centre = mc.render(box, settings()).passes["Combined"][..., :3]
     edged = mc.render(box, settings(edge_spp=9)).passes["Combined"][..., :3]
-    lr = luminance(ref)
-    pad = np.pad(lr, 1, mode="edge")
-    win = np.stack([pad[i:i + H, j:j + W] for i in range(3) for j in range(3)])
-    edges = win.max(axis=0) > 1.5 * np.maximum(win.min(axis=0), 1e-3 * lr.mean())
-    flat = ~edges & (lr > 0.05 * lr.mean())
+    edges, flat = sharp_edges(ref)
 
     def err(img, where):
-        return float(np.mean(np.abs(luminance(img)[where] - lr[where])) / lr[where].mean())
+        return edge_error(img, ref, where)
 
     e_centre, e_edged = err(centre, edges), err(edged, edges)
     print(f"edges ({edges.sum()} px): centres {100 * e_centre:.2f} %, edge samples {100 * e_edged:.2f} %; "

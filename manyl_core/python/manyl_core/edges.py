@@ -9,7 +9,7 @@ shades every pixel's centre sample, then gives filter samples (the pixel filter'
 render draws them) to every pixel whose centre value differs from one of its eight neighbours'
 by more than `edge_contrast` c in some channel, |a − b| / (a + b) > c (Mitchell 1987,
 "Generating Antialiased Images at Low Sampling Densities": a contrast test on a first sampling
-decides where to sample more, and how much): N samples above 2c, 2×2 within 2c (samples_for).
+decides where to sample more, and how much): N samples above 2.5c, 2×2 within it (samples_for).
 The test reads the shaded values (direct + indirect + emission), so it finds shadow edges and
 texture detail as well as geometry. It is scale-free, and at the default c = 0.2 (a ratio of
 1.5 between neighbours) neither lightcuts' own error nor VPL noise sets it off.
@@ -23,8 +23,11 @@ from __future__ import annotations
 
 import numpy as np
 
-#: Filter samples of a pixel whose contrast is above the threshold but within twice it (2×2).
+#: Filter samples of a pixel whose contrast is above the threshold but within WEAK_EDGE × it
+#: (2×2). A centre sample's error at an edge grows with the contrast c and stratified filter
+#: samples' falls about as N^-3/4, so equal error asks N ∝ c^4/3: about 4 at 0.5 against 9 at 1.
 WEAK_EDGE_SPP = 4
+WEAK_EDGE = 2.5
 
 #: The 3×3 neighbourhood without its centre, as (dx, dy).
 NEIGHBOURS = tuple((dx, dy) for dy in (-1, 0, 1) for dx in (-1, 0, 1) if (dx, dy) != (0, 0))
@@ -76,10 +79,10 @@ def neighbour_contrast(pixels: np.ndarray, known: np.ndarray, values: np.ndarray
 
 def samples_for(contrast: np.ndarray, threshold: float, edge_spp: int) -> np.ndarray:
     """Camera samples of pixels of neighbour contrast `contrast`: 1 (the centre) up to
-    `threshold`, WEAK_EDGE_SPP filter samples up to 2 × threshold, edge_spp above. The centre
+    `threshold`, WEAK_EDGE_SPP filter samples up to WEAK_EDGE × threshold, edge_spp above. The centre
     value's error at an edge grows with the edge's contrast, so a weak edge (a soft shadow's rim,
     a dim silhouette) needs fewer samples than a strong one for the same error."""
     n = np.ones(len(contrast), np.int64)
     n[contrast > threshold] = min(WEAK_EDGE_SPP, edge_spp)
-    n[contrast > 2.0 * threshold] = edge_spp
+    n[contrast > WEAK_EDGE * threshold] = edge_spp
     return n
