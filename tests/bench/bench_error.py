@@ -4,8 +4,9 @@
                                  [--rules pixel,cluster] [--cornell-lights 100000]
 
 Scenes: `local` — tests/scenes.py local_lights (4,096 small coloured point lights 0.3–3 m
-above a 40 m floor among 49 boxes and spheres, direct light, 160×120, exhaustive on every
-pixel); `cornell` — the Cornell box's area light samples + one-bounce VPLs (cornell_lights.py,
+above a 40 m floor among 49 boxes and spheres, with the default 10k VPLs, 160×120, exhaustive
+on every pixel; `local_direct`: the same, direct light only, the issue's own make-up);
+`cornell` — the Cornell box's area light samples + one-bounce VPLs (cornell_lights.py,
 128×128, exhaustive on a seeded subset of --cornell-pixels pixels); `principled` — the same box
 with Blender's default Principled BSDF (roughness 0.5, specular 0.5) on every surface, so its
 VPLs are BSDF VPLs with glossy lobes and its gather points are glossy. Each rule renders the same
@@ -68,13 +69,13 @@ def run(method, ctx, gather, tracer, chunk=4096):
 
 def setup(name, args):
     """(scene, lights, gather points, tracer, cache key) of a bench scene."""
-    if name == "local":
+    if name in ("local", "local_direct"):
         scene = local_lights(160, 120)
         tracer = Tracer(scene.vertices, scene.triangles)
-        lights, _ = generate_lights(scene, mc.RenderSettings(), tracer)
+        lights, _ = generate_lights(scene, mc.RenderSettings(indirect=name == "local"), tracer)
         full = gather_points(scene, tracer)
         gather = full.subset(np.flatnonzero(full.hit))
-        key = "local_160x120_4096"
+        key = "local_160x120_4096" + ("" if name == "local" else "_direct")
     else:
         scene = cornell_box(128, 128, light="area")
         if name == "principled":  # Blender's default Principled BSDF on every surface: BSDF VPLs
