@@ -22,6 +22,16 @@ from blend_scenes.make_light_scenes import STUDIO_WORLDS, build_spec  # noqa: F4
 FILTER = "GAUSSIAN"
 
 
+def centres_only(scene):
+    """Our renders of `scene` sample the pixel centres alone (Edge Samples 0; edges.py), as the
+    default reference here does (a 0.01-pixel Gaussian): a per-pixel comparison needs the same
+    sample positions on both sides. Returns the scene."""
+    import blender_render
+    blender_render.ensure_registered()
+    scene.manyl.edge_spp = 0
+    return scene
+
+
 def render_cycles(scene, samples: int, max_bounces: int = 0, seed: int = 0, denoise: bool = False,
                   glossy: bool = False, pixel_filter: tuple = (FILTER, 0.01),
                   specular_bounces: int = 0) -> np.ndarray:

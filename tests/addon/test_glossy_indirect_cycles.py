@@ -22,7 +22,7 @@ def test01_glossy_indirect_matches_cycles():
     relative RMSE 5.02 % (issue 12 asks ≤ 5 %: just short at 10,000 VPLs; direct light alone
     0.24 %, so the rest is VPL noise and the clamp's bias, and part Cycles' own noise at 1024
     samples) — the test holds it at 6 %."""
-    scene = build_glossy_cornell(40, 40)
+    scene = cr.centres_only(build_glossy_cornell(40, 40))
     br.ensure_registered()
     gi = br.render_array(scene, "MANYLIGHTS")
     scene.manyl.indirect = False

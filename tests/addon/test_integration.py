@@ -85,7 +85,7 @@ def test01_extension_zip_installs_and_renders_every_pass(extension_zip, tmp_path
     assert s["error_rule"] == v["error_rule"].lower()
     assert s["mdlc_error_rule"] == v["mdlc_error_rule"].lower()
     for key in ("share_cut", "max_cut", "rows", "columns", "light_budget", "indirect", "vpls", "bounces", "clamp",
-                "spp", "seed"):
+                "spp", "edge_spp", "edge_contrast", "seed"):
         assert s[key] == v[key], f"panel property {key} reached the core as {s[key]!r}, set {v[key]!r}"
     assert report["passes"] == list(engine.PASSES)
     passes, names = read_exr_passes(exr)
@@ -401,6 +401,7 @@ def test06_passes_on_the_render_layers_node(scene):
 
 def test07_progress_lines_and_tile_updates(scene, recorder):
     tiled_scene(scene, 128, 64)  # 2 tiles
+    scene.manyl.edge_spp = 0   # one ray a pixel: the centres alone
     bpy.ops.render.render()
     rec = recorder.last
     assert rec.progress == [0.5, 1.0]

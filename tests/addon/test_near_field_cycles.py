@@ -23,7 +23,8 @@ def test01_near_field_matches_cycles(kind):
     floor light 0.36 %, 1.01× (point samples, before footprints: 2.1 %, 1.92× / 0.4 %, 1.01×)."""
     scene = build_spec(ls.near_field_spec(kind))
     br.ensure_registered()
-    ours = br.render_array(scene, "MANYLIGHTS")   # the panel's defaults: nothing set
+    cr.centres_only(scene)   # else the panel's defaults: nothing set
+    ours = br.render_array(scene, "MANYLIGHTS")
     cycles = cr.render_cycles(scene, samples=CYCLES_SAMPLES, max_bounces=4)
     assert np.all(np.isfinite(ours)) and ours.mean() > 1e-3
     rmse = relative_rmse(ours, cycles)

@@ -65,3 +65,27 @@ def test02_the_scene_s_cycles_film_filter_reaches_the_render_settings(scene):
     scene.cycles.pixel_filter_type = "BOX"
     assert engine.render_settings(scene.manyl, scene=scene).filter_width == 1.0
     assert engine.render_settings(scene.manyl).pixel_filter == "box"   # no scene: the core's default
+
+
+@pytest.mark.slow
+def test03_the_default_edge_samples_bring_the_edges_to_cycles(scene):
+    """The add-on's defaults (Samples 1, Edge Samples 9; edges.py) against Cycles (1024 samples,
+    Blackman-Harris 1.5 px): on the edge pixels — the box's silhouette and its hard shadow from a
+    radius-0 point light, which only the shaded values show — the edge-sampled image is ≥ 2×
+    closer to Cycles than the pixel centres alone (Edge Samples 0); on the flat pixels both
+    agree with Cycles within 0.5 %. Measured: on 392 edge pixels 5.96 % against 16.0 % of their
+    mean; 0.04 % on both on the 1,308 flat pixels."""
+    edge_scene(scene)
+    assert (scene.manyl.spp, scene.manyl.edge_spp) == (1, 9)
+    cycles = cr.render_cycles(scene, CYCLES_SAMPLES, pixel_filter=("BLACKMAN_HARRIS", 1.5))
+    ours = br.render_array(scene, "MANYLIGHTS")
+    scene.manyl.edge_spp = 0
+    centres = br.render_array(scene, "MANYLIGHTS")
+    edges, flat = sharp_edges(cycles)
+    e_edge, e_centre = edge_error(ours, cycles, edges), edge_error(centres, cycles, edges)
+    f_edge, f_centre = edge_error(ours, cycles, flat), edge_error(centres, cycles, flat)
+    print(f"edge pixels {int(edges.sum())}: edge samples {e_edge:.4f}, centres {e_centre:.4f}; "
+          f"flat pixels {int(flat.sum())}: {f_edge:.4f} / {f_centre:.4f}")
+    assert edges.sum() > 50
+    assert e_edge * 2 <= e_centre
+    assert f_edge < 0.005 and f_centre < 0.005

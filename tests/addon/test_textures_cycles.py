@@ -32,7 +32,7 @@ def preview(name, ours, cycles):
 
 @pytest.mark.slow
 def test01_textured_scene_direct_matches_cycles(tmp_path):
-    scene = textured_scene.build(tmp_path, 64, 48)
+    scene = cr.centres_only(textured_scene.build(tmp_path, 64, 48))
     scene.manyl.method = "EXHAUSTIVE"
     scene.manyl.indirect = False
     ours = br.render_array(scene, "MANYLIGHTS")
@@ -47,7 +47,7 @@ def test01_textured_scene_direct_matches_cycles(tmp_path):
 
 @pytest.mark.slow
 def test02_textured_scene_indirect_matches_cycles(tmp_path):
-    scene = textured_scene.build(tmp_path, 48, 36)
+    scene = cr.centres_only(textured_scene.build(tmp_path, 48, 36))
     scene.manyl.method = "EXHAUSTIVE"
     scene.manyl.indirect = True
     scene.manyl.vpls = 8000

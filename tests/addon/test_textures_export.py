@@ -109,6 +109,7 @@ def test03_colour_spaces_convert_as_blender_does(scene, tmp_path, space):
     plane.data.uv_layers.new(name="UVMap").uv.foreach_set(
         "vector", np.array([(0, 0), (1, 0), (1, 1), (0, 1)], np.float32).ravel())
     cam = br.add_camera((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), 8, 8, type="ORTHO", ortho_scale=2.0)
+    cr.centres_only(scene)
     scene.manyl.method = "EXHAUSTIVE"
     scene.manyl.indirect = False
     ours = br.render_array(scene, "MANYLIGHTS")

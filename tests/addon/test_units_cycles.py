@@ -27,6 +27,7 @@ def test01_direct_light_matches_cycles(kind):
     spec = SPECS[kind](48, 36)
     scene = build_spec(spec)
     br.ensure_registered()
+    cr.centres_only(scene)
     scene.manyl.method = "EXHAUSTIVE"
     scene.manyl.indirect = False   # direct light against Cycles' max_bounces = 0
     ours = br.render_array(scene, "MANYLIGHTS")
@@ -84,6 +85,7 @@ def test02_glossy_metals_match_cycles_multiscatter_and_single():
     for distribution in ("MULTI_GGX", "GGX"):
         scene = metal_spheres_scene(distribution)
         br.ensure_registered()
+        cr.centres_only(scene)
         scene.manyl.method = "EXHAUSTIVE"
         scene.manyl.indirect = False
         ours = br.render_array(scene, "MANYLIGHTS")

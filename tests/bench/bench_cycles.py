@@ -41,6 +41,9 @@ def open_scene(path: Path, size: int):
     scene = bpy.context.scene
     scene.render.resolution_x = scene.render.resolution_y = size
     scene.render.resolution_percentage = 100
+    # Centre samples against Cycles' centre-sampled references (cycles_reference.py): these
+    # benches measure the methods' error and time; anti-aliasing is bench_edges'.
+    cr.centres_only(scene)
     return scene
 
 

@@ -123,6 +123,9 @@ def open_scene(name: str, size: int):
     scene = bpy.context.scene
     scene.render.resolution_x = scene.render.resolution_y = size
     scene.render.resolution_percentage = 100
+    # Centre samples against Cycles' centre-sampled references (cycles_reference.py): these
+    # benches measure the methods' error and time; anti-aliasing is bench_edges'.
+    cr.centres_only(scene)
     # A scene that never set Indirect Light is measured direct-only, as before indirect became
     # the default (issue 12), so that the suite's numbers stay comparable across versions.
     if not scene.manyl.is_property_set("indirect"):
