@@ -75,7 +75,7 @@ class ManylightsSettings(bpy.types.PropertyGroup):
         description="Camera samples per pixel (anti-aliasing); each sample is shaded, so the time "
                     "grows in proportion")
     edge_spp: IntProperty(
-        name="Edge Samples", default=9, min=0, soft_max=64,
+        name="Edge Samples", default=9, min=0, max=1024, soft_max=64,
         description="Anti-aliasing where the image needs it (with Samples 1): a pixel whose value differs "
                     "from a neighbour's by more than the edge contrast gets this many camera samples "
                     "(4 for a weak edge, contrast within 2.5× the threshold), spread by the scene's pixel filter; every other pixel keeps its "

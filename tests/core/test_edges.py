@@ -146,6 +146,8 @@ def test07_edges_converge_to_the_filtered_image(box):
 def test08_settings_and_stats_say_when_it_is_off(box):
     with pytest.raises(ValueError, match="edge_spp"):
         settings(edge_spp=-1)
+    with pytest.raises(ValueError, match="edge_spp must be at most 1024"):
+        settings(edge_spp=5000)
     with pytest.raises(ValueError, match="edge_contrast"):
         settings(edge_contrast=0.0)
     assert settings(edge_spp=9, spp=4).edge_samples() == 0

@@ -169,7 +169,7 @@ class Renderer:
         # Edge sampling (edges.py) needs tiles: a whole-image method (MRCS) renders the centres.
         self.edge_spp = settings.edge_samples() if not method.whole_image and len(lights) > 0 else 0
         # … and each pixel's camera samples (1: its centre), as the tiles chose them.
-        self.pixel_spp = np.ones(cam.width * cam.height, np.uint8) if self.edge_spp else None
+        self.pixel_spp = np.ones(cam.width * cam.height, np.uint16) if self.edge_spp else None
         for name, channels in {**BASE_PASSES, **dict(method.passes)}.items():
             out.passes[name] = np.zeros((h, w, channels), np.float32)
         out.passes["Depth"][:] = 1e10

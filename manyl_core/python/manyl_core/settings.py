@@ -8,6 +8,9 @@ from dataclasses import dataclass, fields
 #: Camera samples one tile holds at most (about 300 bytes each with their rays: ~80 MB).
 MAX_TILE_SAMPLES = 1 << 18
 
+#: The most filter samples an edge pixel may get (RenderSettings.edge_spp).
+MAX_EDGE_SPP = 1024
+
 METHODS = ("auto", "exhaustive", "lightcuts", "mdlc", "mrcs")
 ERROR_RULES = ("pixel", "cluster")
 PIXEL_FILTERS = ("box", "gaussian", "blackman_harris")   # Cycles' film filter types
@@ -99,6 +102,8 @@ class RenderSettings:
             raise ValueError(f"pixel_filter must be one of {', '.join(PIXEL_FILTERS)}, got {self.pixel_filter!r}")
         if not (math.isfinite(self.filter_width) and self.filter_width > 0.0):
             raise ValueError(f"filter_width must be a finite number > 0 (pixels), got {self.filter_width!r}")
+        if self.edge_spp > MAX_EDGE_SPP:
+            raise ValueError(f"edge_spp must be at most {MAX_EDGE_SPP} (use spp for uniform samples), got {self.edge_spp!r}")
         if not (math.isfinite(self.edge_contrast) and 0.0 < self.edge_contrast < 1.0):
             raise ValueError(f"edge_contrast must be in (0, 1), got {self.edge_contrast!r}")
         if not self.error_budget > 0.0:
