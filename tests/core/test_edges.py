@@ -96,10 +96,13 @@ def test04_edge_pixels_are_a_uniform_render_and_the_others_its_centres(box):
     assert 0.05 < np.mean(n > 1) < 0.8 and np.sum(n == 1) > 0.2 * W * H
 
 
-def test05_image_does_not_depend_on_the_tiles_or_a_region(box):
+@pytest.mark.parametrize("rule", ["cluster", "pixel"])
+def test05_image_does_not_depend_on_the_tiles_or_a_region(box, rule):
     """The contrast test reads a one-pixel ring beyond the tile, so tiles of 7 and 64 pixels and
-    a region render the same pixels bit for bit (lightcuts, with indirect light)."""
-    s = settings(method="lightcuts", indirect=True, vpls=800, edge_spp=9)
+    a region render the same pixels bit for bit (lightcuts, both error rules: the pixel rule's
+    fresh draws are keyed by each sample, so a ring's centre reads as in its own tile; with
+    indirect light)."""
+    s = settings(method="lightcuts", error_rule=rule, indirect=True, vpls=800, edge_spp=9)
     whole = mc.render(box, s)
     small = mc.render(box, mc.RenderSettings(**{**s.as_dict(), "tile_size": 7}))
     region = (3, 5, 29, 23)
