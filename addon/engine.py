@@ -98,7 +98,8 @@ def render_settings(props, threads: int = 0, scene=None) -> manyl_core.RenderSet
         error_rule=ERROR_RULE_NAMES[props.error_rule], mdlc_error_rule=ERROR_RULE_NAMES[props.mdlc_error_rule],
         share_cut=props.share_cut, rows=props.rows, columns=props.columns,
         light_budget=props.light_budget, indirect=props.indirect, vpls=props.vpls, bounces=bounces, clamp=clamp,
-        spp=props.spp, edge_spp=props.edge_spp, edge_contrast=props.edge_contrast, seed=props.seed)
+        spp=props.spp, edge_spp=props.edge_spp, edge_contrast=props.edge_contrast,
+        edge_budget=props.edge_budget, seed=props.seed)
 
 
 def write_passes(result, output) -> None:

@@ -47,6 +47,8 @@ def parse_args(argv):
                                            "the pixel centre alone, no edge samples)")
     p.add_argument("--edge-spp", type=int, help="with --spp 1 (the default): camera samples of a pixel on "
                                                 "an edge (0 = off; default: the scene's, else 9)")
+    p.add_argument("--edge-budget", type=float, help="edge samples' cost at most this × the centres' (0 = no "
+                                                     "limit; default: the scene's, else 1)")
     p.add_argument("--seed", type=int, help="random seed")
     p.add_argument("--threads", type=int,
                    help="tiles rendered at once (default: the scene's render threads; auto = every core)")
@@ -87,6 +89,7 @@ def apply_settings(scene, args) -> None:
     for flag, name in (("max_cut", "max_cut"), ("rows", "rows"), ("columns", "columns"),
                        ("lights", "light_budget"), ("indirect", "indirect"), ("vpls", "vpls"),
                        ("bounces", "bounces"), ("clamp", "clamp"), ("spp", "spp"), ("edge_spp", "edge_spp"),
+                       ("edge_budget", "edge_budget"),
                        ("seed", "seed")):
         value = getattr(args, flag)
         if value is None:

@@ -84,6 +84,11 @@ class ManylightsSettings(bpy.types.PropertyGroup):
         name="Edge Contrast", default=0.2, min=0.01, max=0.99,
         description="Edge samples: the contrast |a - b| / (a + b) between neighbouring pixels above which "
                     "a pixel gets them (0.2: one is 1.5× the other). Lower finds more edges and costs more")
+    edge_budget: FloatProperty(
+        name="Edge Budget", default=1.0, min=0.0, soft_max=8.0,
+        description="Edge samples cost at most this many times the pixel centres' shading (each sample "
+                    "counted at its pixel's cut size); over it the weaker edges get fewer samples. "
+                    "0 = no limit. A render region or a render-farm band applies it to its own pixels")
     seed: IntProperty(name="Seed", default=0, min=0,
                       description="Seed of every random choice (representatives, rows, VPL paths); the same seed "
                                   "renders the same image")

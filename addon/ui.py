@@ -64,6 +64,7 @@ class MANYL_PT_render(bpy.types.Panel):
         sub.active = s.spp == 1
         sub.prop(s, "edge_spp")
         sub.prop(s, "edge_contrast")
+        sub.prop(s, "edge_budget")
         col.prop(s, "seed")
 
 

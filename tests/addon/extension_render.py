@@ -48,7 +48,7 @@ def main(zip_path, scene_path, exr_path, report_path):
     # Every panel property, each away from its default (methods: those this build has).
     values = dict(method="EXHAUSTIVE", threshold=5.0, error_rule="PIXEL", mdlc_error_rule="CLUSTER", share_cut=True, max_cut=500, rows=120, columns=240,
                   light_budget=2000, indirect=False, vpls=500, bounces=2, clamp=10.0, spp=2, edge_spp=4,
-                  edge_contrast=0.25, seed=7)
+                  edge_contrast=0.25, edge_budget=2.0, seed=7)
     inherited = {p.identifier for p in bpy.types.PropertyGroup.bl_rna.properties}  # name, rna_type
     names = {p.identifier for p in scene.manyl.bl_rna.properties} - inherited
     assert names == set(values), f"panel properties {sorted(names)} vs set here {sorted(values)}"

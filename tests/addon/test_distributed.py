@@ -33,12 +33,15 @@ def render(tmp_path, name, flags, address=None):
 
 @pytest.mark.parametrize("method", ["lightcuts", "mdlc"])
 def test01_two_workers_equal_one_process_bit_for_bit(cluster, tmp_path, method):
-    """5 bands over 2 workers, indirect light and (mdlc) 4 samples per pixel: every pass of the
-    stitched EXR equals the one-process render's exactly; each worker builds the lights at most
-    once (its Blender process keeps them between bands, and between these two tests: the light
-    set does not depend on the method or spp)."""
+    """5 bands over 2 workers, indirect light and (mdlc) 4 samples per pixel, (lightcuts) edge
+    samples: every pass of the stitched EXR equals the one-process render's exactly (a band
+    shades the centres of a ring of pixels around itself for its border's edge test); each worker
+    builds the lights at most once (its Blender process keeps them between bands, and between
+    these two tests: the light set does not depend on the method or spp). The edge budget is off:
+    a budget that binds is each band's own (this 40×36 frame is a quarter edges)."""
     flags = ["--resolution", "40x36", "--method", method, "--lights", "1500", "--indirect",
-             "--vpls", "1500", "--threads", "1"] + (["--spp", "4"] if method == "mdlc" else [])
+             "--vpls", "1500", "--threads", "1"] + (["--spp", "4"] if method == "mdlc" else
+                                                    ["--edge-budget", "0"])
     alone, _ = render(tmp_path, "alone", flags)
     spread, stats = render(tmp_path, "dask", flags, cluster.scheduler_address)
     assert stats["dask"]["bands"] == 5 and stats["pixels"] == 40 * 36

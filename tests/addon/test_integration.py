@@ -85,7 +85,7 @@ def test01_extension_zip_installs_and_renders_every_pass(extension_zip, tmp_path
     assert s["error_rule"] == v["error_rule"].lower()
     assert s["mdlc_error_rule"] == v["mdlc_error_rule"].lower()
     for key in ("share_cut", "max_cut", "rows", "columns", "light_budget", "indirect", "vpls", "bounces", "clamp",
-                "spp", "edge_spp", "edge_contrast", "seed"):
+                "spp", "edge_spp", "edge_contrast", "edge_budget", "seed"):
         assert s[key] == v[key], f"panel property {key} reached the core as {s[key]!r}, set {v[key]!r}"
     assert report["passes"] == list(engine.PASSES)
     passes, names = read_exr_passes(exr)

@@ -1,14 +1,14 @@
 """Edge sampling (edges.py, RenderSettings.edge_spp): with spp 1, the pixels whose centre value
-differs from a neighbour's get filter samples, the others keep their centre; the image is a
-function of the pixels alone (tiles, regions), the self-check measures what was rendered, and
-at the edges it is much closer to a converged filtered render than the centres are."""
+differs from a neighbour's get filter samples, the others keep their centre, within a budget;
+the image does not depend on the tiles, the self-check measures what was rendered, and at the
+edges it is much closer to a converged filtered render than the centres are."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 import manyl_core as mc
-from manyl_core.edges import neighbour_contrast, samples_for, with_ring
+from manyl_core.edges import choose_samples, image_contrast, samples_for
 from manyl_core.render import Renderer
 from scenes import cornell_box
 from stats import edge_error, sharp_edges
@@ -17,43 +17,56 @@ W, H = 40, 32
 
 
 def step_image(width, height, column, low=1.0, high=3.0):
-    """RGB per pixel (row-major from the bottom): `low` left of `column`, `high` from it on."""
-    x = np.arange(width * height) % width
-    v = np.where(x < column, low, high).astype(np.float64)
-    return np.stack([v, v, v], axis=1)
+    """H×W×3: `low` left of `column`, `high` from it on."""
+    v = np.where(np.arange(width) < column, low, high).astype(np.float64)
+    return np.broadcast_to(v[None, :, None], (height, width, 3)).copy()
 
 
 def test01_contrast_finds_both_sides_of_a_step_and_nothing_else():
-    pixels = np.arange(W * H)
+    x = np.arange(W)[None, :].repeat(H, axis=0)
     for scale in (1.0, 1e-6, 1e6):   # scale-free
-        c = neighbour_contrast(pixels, pixels, step_image(W, H, 17) * scale, W, H)
-        x = pixels % W
+        c = image_contrast(step_image(W, H, 17) * scale)
         assert np.allclose(c[(x == 16) | (x == 17)], 0.5)   # |1 − 3| / (1 + 3)
         assert np.all(c[(x != 16) & (x != 17)] == 0.0)
     # A smooth ramp of 1 % a pixel and a black image set nothing off.
-    ramp = np.repeat((1.01 ** (pixels % W))[:, None], 3, axis=1)
-    assert neighbour_contrast(pixels, pixels, ramp, W, H).max() < 0.01
-    assert neighbour_contrast(pixels, pixels, np.zeros((W * H, 3)), W, H).max() == 0.0
-    # One channel is enough: a red/green edge of equal luminance.
-    rg = np.zeros((W * H, 3))
-    rg[:, 0] = np.where(pixels % W < 5, 1.0, 0.0)
-    rg[:, 1] = 1.0 - rg[:, 0]
-    assert neighbour_contrast(pixels, pixels, rg, W, H)[4] == 1.0
+    ramp = np.broadcast_to((1.01 ** np.arange(W))[None, :, None], (H, W, 3))
+    assert image_contrast(ramp).max() < 0.01
+    assert image_contrast(np.zeros((H, W, 3))).max() == 0.0
+    # One channel is enough: a red/green edge of equal luminance; a diagonal neighbour counts.
+    rg = np.zeros((H, W, 3))
+    rg[..., 0] = x < 5
+    rg[..., 1] = 1.0 - rg[..., 0]
+    assert image_contrast(rg)[3, 4] == 1.0
+    dot = np.ones((H, W, 3))
+    dot[10, 10] = 3.0
+    c = image_contrast(dot)
+    assert c[11, 11] == 0.5 and c[12, 12] == 0.0
 
 
 def test02_samples_grow_with_the_contrast():
     n = samples_for(np.array([0.0, 0.2, 0.21, 0.5, 0.51, 1.0]), 0.2, 9)
     assert n.tolist() == [1, 1, 4, 4, 9, 9]
-    assert samples_for(np.array([0.3, 0.5]), 0.2, 2).tolist() == [2, 2]   # never above edge_spp
+    assert samples_for(np.array([0.3, 0.6]), 0.2, 2).tolist() == [2, 2]   # never above edge_spp
 
 
-def test03_the_ring_holds_every_neighbour_inside_the_image():
-    tile = np.array([0, 1, W, W + 1, W * H - 1])   # two corners of the image
-    ring = with_ring(tile, W, H)
-    y, x = np.divmod(ring, W)
-    assert np.all((x >= 0) & (x < W) & (y >= 0) & (y < H))
-    assert set(ring.tolist()) == {0, 1, 2, W, W + 1, W + 2, 2 * W, 2 * W + 1, 2 * W + 2,
-                                  W * H - 1, W * H - 2, W * (H - 1) - 1, W * (H - 1) - 2}
+def test03_the_budget_keeps_the_strongest_edges():
+    """choose_samples: within the budget it is samples_for; over it the weak and then the
+    weaker strong edges drop to 4, and past 4 each only the highest contrasts keep samples;
+    the samples never exceed budget × pixels."""
+    rng = np.random.default_rng(3)
+    c = rng.uniform(0.0, 1.0, 1000)
+    free = samples_for(c, 0.2, 9)
+    assert np.array_equal(choose_samples(c, 0.2, 9, 0.0), free)   # 0: no budget
+    assert np.array_equal(choose_samples(c, 0.2, 9, 100.0), free)
+    for budget in (6.0, 4.0, 1.0, 0.5, 0.01):
+        n = choose_samples(c, 0.2, 9, budget)
+        assert n[n > 1].sum() <= budget * len(c), budget
+        assert set(np.unique(n)) <= {1, 4, 9} and np.all(n[c <= 0.2] == 1)
+        order = np.argsort(c)   # monotone: never more samples than a pixel of higher contrast
+        assert np.all(np.diff(n[order]) >= 0), budget
+    n = choose_samples(c, 0.2, 9, 1.0)   # ~800 flagged × 4 > 1000: the 250 strongest keep 4
+    assert np.sum(n == 4) == 250 and np.sum(n == 9) == 0
+    assert c[n == 4].min() > c[(n == 1) & (c > 0.2)].max()
 
 
 @pytest.fixture(scope="module")
@@ -70,9 +83,8 @@ def settings(**kw):
 def test04_edge_pixels_are_a_uniform_render_and_the_others_its_centres(box):
     """Bit for bit: a pixel given 9 samples equals the 9-sample render's pixel (the same filter
     samples), a pixel given 1 equals the centre render's; and each pixel's count is the one
-    the contrast of the centre render's 3×3 neighbourhood asks for, at tile borders too (tiles
-    of 16 pixels, each reading a ring of its neighbours' centres)."""
-    r = Renderer(box, settings(edge_spp=9, tile_size=16))
+    the contrast of the centre render's 3×3 neighbourhood asks for, at tile borders too."""
+    r = Renderer(box, settings(edge_spp=9, tile_size=16, edge_budget=0.0))
     out = r.run()
     centre = mc.render(box, settings())
     uniform = mc.render(box, settings(spp=9))
@@ -82,27 +94,20 @@ def test04_edge_pixels_are_a_uniform_render_and_the_others_its_centres(box):
     assert np.array_equal(img[n == 9], u[n == 9])
     assert np.array_equal(img[n == 1], c[n == 1])
     assert not np.array_equal(img[n == 4], c[n == 4])
-    # The counts from the centre image itself (numpy, not edges.py's ring bookkeeping).
-    v = c[..., :3].astype(np.float64)
-    pad = np.pad(v, ((1, 1), (1, 1), (0, 0)), mode="edge")   # a border pixel's outside: itself, contrast 0
-    contrast = np.zeros((H, W))
-    for dy in (-1, 0, 1):
-        for dx in (-1, 0, 1):
-            q = pad[1 + dy:1 + dy + H, 1 + dx:1 + dx + W]
-            total = v + q
-            contrast = np.maximum(contrast, np.where(total > 0, np.abs(v - q) / np.where(total > 0, total, 1), 0).max(2))
-    expected = np.where(contrast > 0.5, 9, np.where(contrast > 0.2, 4, 1))
-    assert np.mean(n == expected) > 0.995, np.argwhere(n != expected)
+    # The counts are those of the centre image's contrast (the image's decision, not a tile's).
+    assert np.array_equal(n, samples_for(image_contrast(c[..., :3]).ravel(), 0.2, 9).reshape(H, W))
+    assert not out.stats["edge_sampling"]["budget_bound"]
     assert 0.05 < np.mean(n > 1) < 0.8 and np.sum(n == 1) > 0.2 * W * H
 
 
 @pytest.mark.parametrize("rule", ["cluster", "pixel"])
 def test05_image_does_not_depend_on_the_tiles_or_a_region(box, rule):
-    """The contrast test reads a one-pixel ring beyond the tile, so tiles of 7 and 64 pixels and
-    a region render the same pixels bit for bit (lightcuts, both error rules: the pixel rule's
-    fresh draws are keyed by each sample, so a ring's centre reads as in its own tile; with
-    indirect light)."""
-    s = settings(method="lightcuts", error_rule=rule, indirect=True, vpls=800, edge_spp=9)
+    """The samples are chosen from the whole image of centres, so tiles of 7 and 64 pixels render
+    the same image bit for bit, and a region the same pixels: it shades the centres of a
+    one-pixel ring around itself for its border pixels' test (lightcuts, both error rules: the
+    pixel rule's fresh draws are keyed by each sample; with indirect light; no budget, which
+    would be the region's)."""
+    s = settings(method="lightcuts", error_rule=rule, indirect=True, vpls=800, edge_spp=9, edge_budget=0.0)
     whole = mc.render(box, s)
     small = mc.render(box, mc.RenderSettings(**{**s.as_dict(), "tile_size": 7}))
     region = (3, 5, 29, 23)
@@ -114,11 +119,26 @@ def test05_image_does_not_depend_on_the_tiles_or_a_region(box, rule):
     assert whole.stats["edge_sampling"]["edge_pixels"] > 0
 
 
+def test05b_the_budget_bounds_the_samples(box):
+    """At the default budget (1 filter sample per pixel in all) the box at 40×32, mostly edges,
+    stays within it, the stats say the budget bound, and the samples went to the strongest
+    edges; without a budget it asks for more."""
+    r = Renderer(box, settings(edge_spp=9))
+    out = r.run()
+    n = r.pixel_spp
+    assert n[n > 1].sum() <= W * H and out.stats["edge_sampling"]["budget_bound"]
+    free = Renderer(box, settings(edge_spp=9, edge_budget=0.0))
+    free.run()
+    m = free.pixel_spp
+    assert m[m > 1].sum() > W * H
+    assert np.all(n <= m)
+
+
 def test06_the_self_check_renders_the_same_samples(box):
     """measured_error re-renders its pixels exhaustively with each pixel's own samples: for
     lightcuts it stays at lightcuts' error (it would be the edges' whole aliasing error, tens of
     per cent on the silhouettes, if the check took the centres)."""
-    s = settings(method="lightcuts", edge_spp=9, error_pixels=400, error_budget=10.0)
+    s = settings(method="lightcuts", edge_spp=9, edge_budget=0.0, error_pixels=400, error_budget=10.0)
     out = mc.render(box, s)
     m = out.stats["measured_error"]
     assert m["pixels"] > 300
@@ -132,7 +152,7 @@ def test07_edges_converge_to_the_filtered_image(box):
     on the edges, 0.74 % → 0.59 % on the flat pixels."""
     ref = mc.render(box, settings(spp=64)).passes["Combined"][..., :3]
     centre = mc.render(box, settings()).passes["Combined"][..., :3]
-    edged = mc.render(box, settings(edge_spp=9)).passes["Combined"][..., :3]
+    edged = mc.render(box, settings(edge_spp=9, edge_budget=0.0)).passes["Combined"][..., :3]
     edges, flat = sharp_edges(ref)
 
     def err(img, where):
@@ -151,6 +171,8 @@ def test08_settings_and_stats_say_when_it_is_off(box):
         settings(edge_spp=-1)
     with pytest.raises(ValueError, match="edge_spp must be at most 1024"):
         settings(edge_spp=5000)
+    with pytest.raises(ValueError, match="edge_budget"):
+        settings(edge_budget=-1.0)
     with pytest.raises(ValueError, match="edge_contrast"):
         settings(edge_contrast=0.0)
     assert settings(edge_spp=9, spp=4).edge_samples() == 0

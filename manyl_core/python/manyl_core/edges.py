@@ -15,10 +15,12 @@ texture detail as well as geometry. It is scale-free, and at the default c = 0.2
 1.5 between neighbours) neither lightcuts' own error nor VPL noise sets it off.
 
 A flagged pixel's value is the mean of its filter samples (its centre sample is dropped); any
-other pixel keeps its centre sample. A pixel's count depends on its 3×3 neighbourhood's centre
-values alone, so a tile shades a one-pixel ring around itself for the test (the ring's values
-serve the test only): the image does not depend on the tiles or a render region wherever the
-method's centre values do not (lightcuts, exhaustive; mdlc's gather trees are the tile's)."""
+other pixel keeps its centre sample. The render shades every tile's centres first, then decides
+from the whole image of centres (render.py), so a pixel's count depends on its 3×3
+neighbourhood alone (its neighbours outside a render region are not known there) — unless the
+image asks for more edge samples than `edge_budget` × its pixels (a frame of small objects on
+black, mostly edges): then the pixels of highest contrast keep theirs, the rest get fewer or
+none (choose_samples), so the shading stays within about 1 + edge_budget times the centres'."""
 from __future__ import annotations
 
 import numpy as np
@@ -33,47 +35,20 @@ WEAK_EDGE = 2.5
 NEIGHBOURS = tuple((dx, dy) for dy in (-1, 0, 1) for dx in (-1, 0, 1) if (dx, dy) != (0, 0))
 
 
-def with_ring(pixels: np.ndarray, width: int, height: int) -> np.ndarray:
-    """`pixels` and every image pixel in their 8-neighbourhood, sorted (row-major from the
-    bottom, as gather points' pixel indices)."""
-    pixels = np.asarray(pixels, np.int64)
-    py, px = np.divmod(pixels, width)
-    parts = [pixels]
+def image_contrast(image: np.ndarray) -> np.ndarray:
+    """H×W: each pixel's largest contrast |a − b| / (a + b) (0 where both are 0) between its
+    value and an 8-neighbour's in the H×W×3 `image`, over the neighbours inside it and the
+    channels."""
+    v = np.asarray(image, np.float64)[..., :3]
+    h, w = v.shape[:2]
+    pad = np.pad(v, ((1, 1), (1, 1), (0, 0)), mode="edge")   # outside: the pixel itself, contrast 0
+    largest = np.zeros((h, w))
     for dx, dy in NEIGHBOURS:
-        x, y = px + dx, py + dy
-        inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
-        parts.append(y[inside] * width + x[inside])
-    return np.unique(np.concatenate(parts))
-
-
-def pixel_values(pixels: np.ndarray, entry_pixel: np.ndarray, weight: np.ndarray, emission: np.ndarray,
-                 shaded_pixel: np.ndarray, shaded_rgb: np.ndarray) -> np.ndarray:
-    """RGB of each of the sorted `pixels`: Σ weight × emission over its entries plus Σ of the
-    shaded entries' values (weighted by the caller: the method's result × throughput × weight)."""
-    out = np.zeros((len(pixels), 3))
-    np.add.at(out, np.searchsorted(pixels, entry_pixel), np.asarray(emission, np.float64) * weight[:, None])
-    if len(shaded_pixel):
-        np.add.at(out, np.searchsorted(pixels, shaded_pixel), np.asarray(shaded_rgb, np.float64))
-    return out
-
-
-def neighbour_contrast(pixels: np.ndarray, known: np.ndarray, values: np.ndarray, width: int,
-                       height: int) -> np.ndarray:
-    """For each of `pixels`, the largest contrast |a − b| / (a + b) (0 where both are 0) between
-    its value and an 8-neighbour's, over the neighbours inside the image and the channels.
-    `known`: sorted pixels holding every such neighbour, `values` their RGB."""
-    pixels = np.asarray(pixels, np.int64)
-    mine = values[np.searchsorted(known, pixels)]
-    py, px = np.divmod(pixels, width)
-    largest = np.zeros(len(pixels))
-    for dx, dy in NEIGHBOURS:
-        x, y = px + dx, py + dy
-        inside = np.flatnonzero((x >= 0) & (x < width) & (y >= 0) & (y < height))
-        a, b = mine[inside], values[np.searchsorted(known, y[inside] * width + x[inside])]
-        total = a + b
+        q = pad[1 + dy:1 + dy + h, 1 + dx:1 + dx + w]
+        total = v + q
         with np.errstate(invalid="ignore", divide="ignore"):
-            c = np.where(total > 0.0, np.abs(a - b) / total, 0.0)
-        largest[inside] = np.maximum(largest[inside], c.max(axis=1))
+            c = np.where(total > 0.0, np.abs(v - q) / total, 0.0)
+        largest = np.maximum(largest, c.max(axis=2))
     return largest
 
 
@@ -85,4 +60,36 @@ def samples_for(contrast: np.ndarray, threshold: float, edge_spp: int) -> np.nda
     n = np.ones(len(contrast), np.int64)
     n[contrast > threshold] = min(WEAK_EDGE_SPP, edge_spp)
     n[contrast > WEAK_EDGE * threshold] = edge_spp
+    return n
+
+
+def choose_samples(contrast: np.ndarray, threshold: float, edge_spp: int, budget: float,
+                   cost: np.ndarray | None = None) -> np.ndarray:
+    """Camera samples of pixels of neighbour contrast `contrast` (samples_for), within a budget:
+    Σ samples × `cost` over the edge pixels at most `budget` × Σ `cost` over all (0: no
+    budget). `cost`: each pixel's shading cost per sample (e.g. its centre's cut size; None: 1
+    each), so the budget bounds the time and not only the count. Over the budget, every edge
+    pixel first drops to WEAK_EDGE_SPP; if that still does not fit, only the highest-contrast
+    ones keep samples, else the strongest edges get edge_spp again while the budget lasts. Ties go
+    by position, so the choice is a function of the image alone."""
+    contrast = np.asarray(contrast, np.float64)
+    cost = np.ones(len(contrast)) if cost is None else np.asarray(cost, np.float64)
+    n = samples_for(contrast, threshold, edge_spp)
+    if budget <= 0.0:
+        return n
+    allowed = budget * cost.sum()
+    flagged = np.flatnonzero(n > 1)
+    if np.sum(n[flagged] * cost[flagged]) <= allowed:
+        return n
+    order = flagged[np.lexsort((flagged, -contrast[flagged]))]   # highest contrast first
+    weak = min(WEAK_EDGE_SPP, edge_spp)
+    spent = np.cumsum(weak * cost[order])
+    n[order] = weak
+    if spent[-1] > allowed:      # not even WEAK_EDGE_SPP each: the strongest keep it
+        n[order[spent > allowed]] = 1
+        return n
+    # WEAK_EDGE_SPP each fits: the strongest edges get edge_spp while the budget lasts.
+    strong = order[contrast[order] > WEAK_EDGE * threshold]
+    more = spent[-1] + np.cumsum((edge_spp - weak) * cost[strong])
+    n[strong[more <= allowed]] = edge_spp
     return n

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import _core, memory, reuse
-from .edges import neighbour_contrast, pixel_values, samples_for, with_ring
+from .edges import choose_samples, image_contrast, samples_for
 from .gather import GatherBuffer, gather_points
 from .light_arrays import luminance
 from .materials import core_materials, has_glossy_lobe, make_materials, material_rows, textured_rows  # noqa: F401 (make_materials: re-exported)
@@ -49,12 +49,11 @@ class RenderCancelled(Exception):
 @dataclass
 class _Shaded:
     """Part of a tile's result: `gather`'s entries go into the gather passes (emission, normal,
-    depth), `sub`'s shaded entries where `keep` (None: all) into the method's; `client` ran them
-    (None: no entry sees geometry)."""
+    depth), `sub`'s (those that see geometry) into the method's; `client` shaded them (None: no
+    entry sees geometry)."""
     gather: GatherBuffer
     sub: GatherBuffer | None = None
     client: object = None
-    keep: np.ndarray | None = None
 
 
 @dataclass
@@ -168,8 +167,9 @@ class Renderer:
         method = resolve_method(settings, len(lights))
         # Edge sampling (edges.py) needs tiles: a whole-image method (MRCS) renders the centres.
         self.edge_spp = settings.edge_samples() if not method.whole_image and len(lights) > 0 else 0
-        # … and each pixel's camera samples (1: its centre), as the tiles chose them.
+        # … and each pixel's camera samples (1: its centre), as chosen from the centres.
         self.pixel_spp = np.ones(cam.width * cam.height, np.uint16) if self.edge_spp else None
+        self.edge_budget_bound = False   # whether edge_budget lowered some pixels' samples
         for name, channels in {**BASE_PASSES, **dict(method.passes)}.items():
             out.passes[name] = np.zeros((h, w, channels), np.float32)
         out.passes["Depth"][:] = 1e10
@@ -358,6 +358,7 @@ class Renderer:
             return {"edge_spp": self.edge_spp, "contrast": s.edge_contrast, "edge_pixels": flagged,
                     "fraction": flagged / max(pixels, 1),
                     "pixels_by_samples": {int(n): int(np.sum(counts == n)) for n in np.unique(counts)},
+                    "budget": s.edge_budget, "budget_bound": self.edge_budget_bound,
                     "samples_per_pixel": float(counts.mean()) if len(counts) else 0.0}
         if s.edge_spp <= 1:
             return "off"
@@ -430,95 +431,129 @@ class Renderer:
             drive(client, self.visibility, stop)
             return sub, client
 
-        def shade(i):
+        def shade(i, edge_pass):
+            """The tile's gather points, shaded. Edge sampling (edges.py): the first pass shades
+            the pixels' centres, the second the filter samples of the pixels chosen then."""
             t0 = time.perf_counter()
             if self.edge_spp:
-                return shade_edges(tiles[i], t0)
-            gather = gather_points(scene, self.tracer, pixels=tiles[i], **settings.camera_samples()) \
-                if gathers is None else gathers[i]
+                counts = self.pixel_spp[tiles[i]] if edge_pass else np.ones(len(tiles[i]), np.int64)
+                if edge_pass:
+                    pixels, counts = tiles[i][counts > 1], counts[counts > 1]
+                else:
+                    pixels = tiles[i]
+                parts = self._edge_gathers(pixels, counts) if len(pixels) else []
+            else:
+                parts = [gather_points(scene, self.tracer, pixels=tiles[i], **settings.camera_samples())
+                         if gathers is None else gathers[i]]
             seconds = time.perf_counter() - t0
-            return [_Shaded(gather, *run_method(gather))], seconds, None
+            return [_Shaded(g, *run_method(g)) for g in parts], seconds
 
-        def shade_edges(tile, t0):
-            """Edge sampling (edges.py): the tile's and a one-pixel ring's centres, the contrast
-            test, then edge_spp filter samples of the flagged pixels."""
-            cam = scene.camera
-            known = with_ring(tile, cam.width, cam.height)
-            centre = self._edge_gathers(known, np.ones(len(known), np.int64))[0]
-            seconds = time.perf_counter() - t0
-            sub, client = run_method(centre)
-            shaded = (np.zeros(0, np.int64), np.zeros((0, 3))) if client is None else (
-                sub.pixel, (np.asarray(client.direct) + np.asarray(client.indirect)) * sub.throughput
-                * sub.weight[:, None])
-            values = pixel_values(known, centre.pixel, centre.weight, centre.emission, *shaded)
-            contrast = neighbour_contrast(tile, known, values, cam.width, cam.height)
-            counts = samples_for(contrast, settings.edge_contrast, self.edge_spp)
-            centres = tile[counts == 1]   # the ring's and the edge pixels' centres are dropped
-            parts = [_Shaded(centre.subset(np.flatnonzero(np.isin(centre.pixel, centres))), sub, client,
-                             None if sub is None else np.isin(sub.pixel, centres))]
-            edge = counts > 1
-            if edge.any():
-                t1 = time.perf_counter()
-                filtered = self._edge_gathers(tile[edge], counts[edge])
-                seconds += time.perf_counter() - t1
-                parts.extend(_Shaded(g, *run_method(g)) for g in filtered)
-            return parts, seconds, (tile, counts)
-
-        def collect(parts, seconds, edges):
+        def collect(parts, seconds):
             totals["gather_s"] += seconds
-            if edges is not None:   # this tile's sample counts (a tile rendered again replaces them)
-                self.pixel_spp[edges[0]] = edges[1]
             for part in parts:
                 self._write_gather_passes(out, part.gather)
                 if part.client is not None:
-                    add_shaded(part.sub, part.client, part.keep)
+                    add_shaded(part.sub, part.client)
 
-        def add_shaded(sub, client, keep):
-            index = slice(None) if keep is None else np.flatnonzero(keep)
-            pixel, weight, throughput = sub.pixel[index], sub.weight[index], sub.throughput[index]
-            totals["gather_points"] += len(pixel)
-            py, px = self._local(pixel)
-            wt = weight[:, None]
-            path_wt = wt * throughput  # through mirrors and glass (gather.py)
-            np.add.at(out.passes["Direct"], (py, px), np.asarray(client.direct)[index] * path_wt)
-            np.add.at(out.passes["Indirect"], (py, px), np.asarray(client.indirect)[index] * path_wt)
+        def add_shaded(sub, client):
+            totals["gather_points"] += len(sub)
+            py, px = self._local(sub.pixel)
+            wt = sub.weight[:, None]
+            path_wt = wt * sub.throughput  # through mirrors and glass (gather.py)
+            np.add.at(out.passes["Direct"], (py, px), client.direct * path_wt)
+            np.add.at(out.passes["Indirect"], (py, px), client.indirect * path_wt)
             for name, values in method.extra(client).items():
-                values = np.asarray(values, np.float32).reshape(len(sub), -1)[index]
-                np.add.at(out.passes[name], (py, px), values * wt)
-            totals["shadow_rays"] += client.shadow_rays   # the ring's and dropped centres' too: they were traced
+                np.add.at(out.passes[name], (py, px), np.asarray(values, np.float32).reshape(len(sub), -1) * wt)
+            totals["shadow_rays"] += client.shadow_rays
             out.stats["shadow_rays"] = totals["shadow_rays"]
             totals["clamped"] += client.clamped
             totals["clamped_energy_removed"] += client.clamped_energy_removed
             method.finish(ctx, client)
 
-        done = 0
         cancelled = False
 
-        def poll_stop() -> None:
+        def run_tiles(indices, edge_pass, done, total) -> int:
+            """Shade tiles `indices` on the pool; on_tile counts from `done` of `total`."""
             nonlocal cancelled
-            if should_stop is not None and not cancelled and should_stop():
-                cancelled = True
-                stop.set()
-                for f in pending:
-                    f.cancel()
 
-        with ThreadPoolExecutor(max_workers=self.settings.worker_threads()) as pool:
-            pending = {pool.submit(shade, i) for i in range(len(tiles))}
-            while pending:
-                finished, pending = wait(pending, timeout=0.05, return_when=FIRST_COMPLETED)
-                poll_stop()
-                for f in finished:
-                    if cancelled:  # nothing is added after the stop, even a finished tile
-                        break
-                    try:
-                        collect(*f.result())
-                    except (RenderCancelled, CancelledError):
-                        continue
-                    done += 1
-                    if on_tile is not None:
-                        on_tile(out, done, len(tiles))
-                    poll_stop()  # also after each tile: small tiles may all finish in one wait
+            def poll_stop() -> None:
+                nonlocal cancelled
+                if should_stop is not None and not cancelled and should_stop():
+                    cancelled = True
+                    stop.set()
+                    for f in pending:
+                        f.cancel()
+
+            with ThreadPoolExecutor(max_workers=self.settings.worker_threads()) as pool:
+                pending = {pool.submit(shade, i, edge_pass) for i in indices}
+                while pending:
+                    finished, pending = wait(pending, timeout=0.05, return_when=FIRST_COMPLETED)
+                    poll_stop()
+                    for f in finished:
+                        if cancelled:  # nothing is added after the stop, even a finished tile
+                            break
+                        try:
+                            collect(*f.result())
+                        except (RenderCancelled, CancelledError):
+                            continue
+                        done += 1
+                        if on_tile is not None:
+                            on_tile(out, done, total)
+                        poll_stop()  # also after each tile: small tiles may all finish in one wait
+            return done
+
+        if not self.edge_spp:
+            run_tiles(range(len(tiles)), False, 0, len(tiles))
+            return cancelled
+        # Edge sampling (edges.py): every tile's centres, then the samples of each pixel from the
+        # contrast of the centres (over these tiles, within the budget), then the tiles that hold
+        # an edge pixel again, for its filter samples (its centre taken out of the passes first).
+        done = run_tiles(range(len(tiles)), False, 0, len(tiles))
+        if cancelled:
+            return cancelled
+        pixels = np.concatenate(tiles)
+        py, px = self._local(pixels)
+        image = out.passes["Direct"] + out.passes["Indirect"] + out.passes["Emission"]
+        contrast = image_contrast(self._with_ring(image, run_method))[1:-1, 1:-1][py, px]
+        # A pixel's cost per sample: its centre's cut (lightcuts, mdlc; rays go with it) plus the
+        # mean over the pixels, so that a background pixel beside an object is not free.
+        cut = out.passes["Cut Size"][py, px, 0].astype(np.float64) if "Cut Size" in out.passes else np.ones(len(py))
+        counts = choose_samples(contrast, settings.edge_contrast, self.edge_spp, settings.edge_budget,
+                                cut + cut.mean())
+        self.edge_budget_bound = bool(np.any(counts != samples_for(contrast, settings.edge_contrast, self.edge_spp)))
+        self.pixel_spp[pixels] = counts
+        edged = counts > 1
+        for name, image in out.passes.items():
+            image[py[edged], px[edged]] = 1e10 if name == "Depth" else 0.0
+        again = [i for i, t in enumerate(tiles) if np.any(self.pixel_spp[t] > 1)]
+        run_tiles(again, True, done, len(tiles) + len(again))
         return cancelled
+
+
+    def _with_ring(self, image: np.ndarray, run_method) -> np.ndarray:
+        """The region's image of centres with a one-pixel border: the centres of the image's
+        pixels just outside the region, shaded here (`run_method`), so that the region's border
+        pixels are decided as in the whole frame; beyond the image's own border, each pixel
+        repeats (its contrast with it is 0, as image_contrast pads)."""
+        ext = np.pad(image.astype(np.float64), ((1, 1), (1, 1), (0, 0)), mode="edge")
+        cam = self.scene.camera
+        x0, y0, x1, y1 = self.region
+        ys, xs = np.mgrid[max(y0 - 1, 0):min(y1 + 1, cam.height), max(x0 - 1, 0):min(x1 + 1, cam.width)]
+        outside = ~((xs >= x0) & (xs < x1) & (ys >= y0) & (ys < y1))
+        ring = np.sort((ys[outside] * cam.width + xs[outside]).ravel())
+        if not len(ring):
+            return ext
+        gather = self._edge_gathers(ring, np.ones(len(ring), np.int64))[0]
+        sub, client = run_method(gather)
+        shaded = (np.zeros(0, np.int64), np.zeros((0, 3))) if client is None else (
+            sub.pixel, (np.asarray(client.direct) + np.asarray(client.indirect)) * sub.throughput * sub.weight[:, None])
+        values = np.zeros((len(ring), 3))
+        np.add.at(values, np.searchsorted(ring, gather.pixel), gather.emission * gather.weight[:, None])
+        if len(shaded[0]):
+            np.add.at(values, np.searchsorted(ring, shaded[0]), shaded[1])
+        ry, rx = np.divmod(ring, cam.width)
+        ext[ry - y0 + 1, rx - x0 + 1] = values
+        return ext
 
 
 def checked_region(region, width: int, height: int) -> tuple:

@@ -75,6 +75,8 @@ class RenderSettings:
     # keeps 0, the plain centre samples, for scripts and the tests that compare methods pixel by pixel.
     edge_spp: int = 0
     edge_contrast: float = 0.2
+    edge_budget: float = 1.0      # … at most this × the pixels of filter samples in all (the shading
+                                  # stays within about 1 + edge_budget × the centres'); 0 = no limit
     tile_size: int = 64           # pixels per tile side
     threads: int = 0              # tiles rendered at once; 0 = every core (VPL tracing: vpl.TRACE_THREADS)
     seed: int = 0
@@ -104,6 +106,8 @@ class RenderSettings:
             raise ValueError(f"filter_width must be a finite number > 0 (pixels), got {self.filter_width!r}")
         if self.edge_spp > MAX_EDGE_SPP:
             raise ValueError(f"edge_spp must be at most {MAX_EDGE_SPP} (use spp for uniform samples), got {self.edge_spp!r}")
+        if not (math.isfinite(self.edge_budget) and self.edge_budget >= 0.0):
+            raise ValueError(f"edge_budget must be a finite number ≥ 0 (0 = no limit), got {self.edge_budget!r}")
         if not (math.isfinite(self.edge_contrast) and 0.0 < self.edge_contrast < 1.0):
             raise ValueError(f"edge_contrast must be in (0, 1), got {self.edge_contrast!r}")
         if not self.error_budget > 0.0:
