@@ -71,21 +71,24 @@ def test02_the_scene_s_cycles_film_filter_reaches_the_render_settings(scene):
 def test03_the_default_edge_samples_bring_the_edges_to_cycles(scene):
     """The add-on's defaults (Samples 1, Edge Samples 9; edges.py) against Cycles (1024 samples,
     Blackman-Harris 1.5 px): on the edge pixels — the box's silhouette and its hard shadow from a
-    radius-0 point light, which only the shaded values show — the edge-sampled image is ≥ 2×
-    closer to Cycles than the pixel centres alone (Edge Samples 0); on the flat pixels both
-    agree with Cycles within 0.5 %. Measured: on 392 edge pixels 5.96 % against 16.0 % of their
-    mean; 0.04 % on both on the 1,308 flat pixels."""
+    radius-0 point light, which only the shaded values show — the edge-sampled image is closer
+    to Cycles than the pixel centres alone (Edge Samples 0): ≥ 1.5× at the default budget, which
+    binds on this small frame (a quarter of it edges), ≥ 2× without a budget; on the flat
+    pixels all agree with Cycles within 0.5 %. Measured: on 392 edge pixels 7.82 % (budget) and
+    5.96 % (none) against 16.0 % of their mean; 0.04 % on the 1,308 flat pixels."""
     edge_scene(scene)
-    assert (scene.manyl.spp, scene.manyl.edge_spp) == (1, 9)
+    assert (scene.manyl.spp, scene.manyl.edge_spp, scene.manyl.edge_budget) == (1, 9, 1.0)
     cycles = cr.render_cycles(scene, CYCLES_SAMPLES, pixel_filter=("BLACKMAN_HARRIS", 1.5))
     ours = br.render_array(scene, "MANYLIGHTS")
+    scene.manyl.edge_budget = 0.0
+    free = br.render_array(scene, "MANYLIGHTS")
     scene.manyl.edge_spp = 0
     centres = br.render_array(scene, "MANYLIGHTS")
     edges, flat = sharp_edges(cycles)
-    e_edge, e_centre = edge_error(ours, cycles, edges), edge_error(centres, cycles, edges)
-    f_edge, f_centre = edge_error(ours, cycles, flat), edge_error(centres, cycles, flat)
-    print(f"edge pixels {int(edges.sum())}: edge samples {e_edge:.4f}, centres {e_centre:.4f}; "
-          f"flat pixels {int(flat.sum())}: {f_edge:.4f} / {f_centre:.4f}")
+    e_edge, e_free, e_centre = (edge_error(x, cycles, edges) for x in (ours, free, centres))
+    print(f"edge pixels {int(edges.sum())}: edge samples {e_edge:.4f} (no budget {e_free:.4f}), centres "
+          f"{e_centre:.4f}; flat pixels {int(flat.sum())}: "
+          + " / ".join(f"{edge_error(x, cycles, flat):.4f}" for x in (ours, free, centres)))
     assert edges.sum() > 50
-    assert e_edge * 2 <= e_centre
-    assert f_edge < 0.005 and f_centre < 0.005
+    assert e_edge * 1.5 <= e_centre and e_free * 2 <= e_centre
+    assert all(edge_error(x, cycles, flat) < 0.005 for x in (ours, free, centres))
