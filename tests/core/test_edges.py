@@ -179,3 +179,25 @@ def test08_settings_and_stats_say_when_it_is_off(box):
     out = mc.render(box, settings(edge_spp=9, spp=4))
     assert out.stats["edge_sampling"].startswith("off: spp 4")
     assert mc.render(box, settings()).stats["edge_sampling"] == "off"
+
+
+def test09_esc_during_the_edge_pass_leaves_no_holes(box):
+    """Esc after the first tile of the second pass: the render stops, and every pixel keeps a
+    value — its filter samples' where its tile was done, else its centre (a tile's edge pixels
+    give up their centres only when its filter samples arrive)."""
+    s = settings(edge_spp=9, edge_budget=0.0, tile_size=8)
+    centre = mc.render(box, settings(tile_size=8)).passes["Combined"]
+    tiles = -(-W // 8) * -(-H // 8)
+    state = {"stop": False, "calls": []}
+
+    def on_tile(out, done, total):
+        state["calls"].append((done, total))
+        state["stop"] = done > tiles   # the first tile of the edge pass is in
+
+    out = mc.render(box, s, on_tile=on_tile, should_stop=lambda: state["stop"])
+    assert out.cancelled and any(done > tiles for done, _ in state["calls"])
+    assert state["calls"][-1][0] < state["calls"][-1][1]   # stopped before the last tile
+    image = out.passes["Combined"][..., :3]
+    assert np.all(np.isfinite(image))
+    lit = centre[..., :3].max(axis=2) > 0
+    assert np.all(image.max(axis=2)[lit] > 0)

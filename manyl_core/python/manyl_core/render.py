@@ -443,13 +443,18 @@ class Renderer:
                     pixels = tiles[i]
                 parts = self._edge_gathers(pixels, counts) if len(pixels) else []
             else:
-                parts = [gather_points(scene, self.tracer, pixels=tiles[i], **settings.camera_samples())
+                pixels = tiles[i]
+                parts = [gather_points(scene, self.tracer, pixels=pixels, **settings.camera_samples())
                          if gathers is None else gathers[i]]
             seconds = time.perf_counter() - t0
-            return [_Shaded(g, *run_method(g)) for g in parts], seconds
+            return [_Shaded(g, *run_method(g)) for g in parts], seconds, pixels if edge_pass else None
 
-        def collect(parts, seconds):
+        def collect(parts, seconds, replaced):
             totals["gather_s"] += seconds
+            if replaced is not None:   # the edge pixels' centres make way for their filter samples
+                py, px = self._local(replaced)
+                for name, image in out.passes.items():
+                    image[py, px] = 1e10 if name == "Depth" else 0.0
             for part in parts:
                 self._write_gather_passes(out, part.gather)
                 if part.client is not None:
@@ -507,7 +512,8 @@ class Renderer:
             return cancelled
         # Edge sampling (edges.py): every tile's centres, then the samples of each pixel from the
         # contrast of the centres (over these tiles, within the budget), then the tiles that hold
-        # an edge pixel again, for its filter samples (its centre taken out of the passes first).
+        # an edge pixel again, for its filter samples (collect takes its centre out of the passes
+        # first, so a render stopped meanwhile keeps the centres of the tiles not done).
         done = run_tiles(range(len(tiles)), False, 0, len(tiles))
         if cancelled:
             return cancelled
@@ -522,9 +528,6 @@ class Renderer:
                                 cut + cut.mean())
         self.edge_budget_bound = bool(np.any(counts != samples_for(contrast, settings.edge_contrast, self.edge_spp)))
         self.pixel_spp[pixels] = counts
-        edged = counts > 1
-        for name, image in out.passes.items():
-            image[py[edged], px[edged]] = 1e10 if name == "Depth" else 0.0
         again = [i for i, t in enumerate(tiles) if np.any(self.pixel_spp[t] > 1)]
         run_tiles(again, True, done, len(tiles) + len(again))
         return cancelled
