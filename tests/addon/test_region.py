@@ -13,6 +13,9 @@ BORDER = (0.26, 0.74, 0.1, 0.55)   # min x, max x, min y, max y (fractions of th
 
 def region_scene(scene):
     br.ground_box_point(scene, "Box")
+    # Edge samples stay on (the default), their budget off: one that binds is the region's own
+    # (edges.py), and this 40×30 frame is mostly edges.
+    scene.manyl.edge_budget = 0.0
 
 
 def render_passes(scene, path, border=None, crop=False):
