@@ -16,9 +16,9 @@ texture detail as well as geometry. It is scale-free, and at the default c = 0.2
 
 A flagged pixel's value is the mean of its filter samples (its centre sample is dropped); any
 other pixel keeps its centre sample. The render shades every tile's centres first, then decides
-from the whole image of centres (render.py), so a pixel's count depends on its 3×3
-neighbourhood alone (its neighbours outside a render region are not known there) — unless the
-image asks for more edge samples than `edge_budget` × its pixels (a frame of small objects on
+from the whole image of centres (render.py; a render region also shades a one-pixel ring of
+centres around itself), so a pixel's count depends on its 3×3 neighbourhood alone — unless the
+edge samples would cost more than `edge_budget` × the centres (a frame of small objects on
 black, mostly edges): then the pixels of highest contrast keep theirs, the rest get fewer or
 none (choose_samples), so the shading stays within about 1 + edge_budget times the centres'."""
 from __future__ import annotations

@@ -328,8 +328,8 @@ class Renderer:
 
     def camera_gather(self, pixels: np.ndarray) -> GatherBuffer:
         """The gather points of image `pixels` as this render sampled them: settings'
-        camera_samples(), or with edge sampling each pixel's samples as its tile chose them
-        (pixel_spp)."""
+        camera_samples(), or with edge sampling each pixel's samples as chosen from the image of
+        centres (pixel_spp)."""
         if not self.edge_spp:
             return gather_points(self.scene, self.tracer, pixels=pixels, **self.settings.camera_samples())
         pixels = np.asarray(pixels, np.int64)
@@ -339,14 +339,10 @@ class Renderer:
         """Edge sampling's gather points of `pixels` with `counts` camera samples each: the
         centre where 1, else that many filter samples; one buffer per count, the centres first.
         Every sample's key has edge_spp's stride (sample_keys), so none is another's."""
-        s = self.settings
-        out = []
-        for n in np.unique(counts):
-            samples = dict(s.camera_samples(), spp=int(n)) if n > 1 else dict(spp=1, seed=s.seed,
-                                                                           limits=s.path_limits())
-            out.append(gather_points(self.scene, self.tracer, pixels=pixels[counts == n], key_stride=self.edge_spp,
-                                     **samples))
-        return out
+        samples = self.settings.camera_samples()
+        return [gather_points(self.scene, self.tracer, pixels=pixels[counts == n], key_stride=self.edge_spp,
+                              **dict(samples, spp=int(n)))
+                for n in np.unique(counts)]
 
     def _edge_stats(self, method) -> dict | str:
         """stats["edge_sampling"]: what edge sampling did, or why it did not run."""
@@ -436,12 +432,11 @@ class Renderer:
             the pixels' centres, the second the filter samples of the pixels chosen then."""
             t0 = time.perf_counter()
             if self.edge_spp:
-                counts = self.pixel_spp[tiles[i]] if edge_pass else np.ones(len(tiles[i]), np.int64)
+                pixels = tiles[i]
+                counts = self.pixel_spp[pixels] if edge_pass else np.ones(len(pixels), np.int64)
                 if edge_pass:
-                    pixels, counts = tiles[i][counts > 1], counts[counts > 1]
-                else:
-                    pixels = tiles[i]
-                parts = self._edge_gathers(pixels, counts) if len(pixels) else []
+                    pixels, counts = pixels[counts > 1], counts[counts > 1]
+                parts = self._edge_gathers(pixels, counts)
             else:
                 pixels = tiles[i]
                 parts = [gather_points(scene, self.tracer, pixels=pixels, **settings.camera_samples())

@@ -70,13 +70,14 @@ class RenderSettings:
                                   # settings: Blackman-Harris 1.5 by default; box is always 1)
     # Edge sampling (edges.py), with spp = 1: every pixel's centre is shaded, and a pixel whose
     # centre value differs from a neighbour's by more than edge_contrast (|a − b| / (a + b), in
-    # some channel) gets edge_spp filter samples instead. 0 = off (the pixel centres alone). The
-    # add-on's panel and build.py render default to 16 (anti-aliasing by default); RenderSettings
-    # keeps 0, the plain centre samples, for scripts and the tests that compare methods pixel by pixel.
+    # some channel) gets edge_spp filter samples instead (4 on a weak edge). 0 = off (the pixel
+    # centres alone). The add-on's panel and build.py render default to 9 (anti-aliasing by
+    # default); RenderSettings keeps 0, the plain centre samples, for scripts and the tests that
+    # compare methods pixel by pixel.
     edge_spp: int = 0
     edge_contrast: float = 0.2
-    edge_budget: float = 1.0      # … at most this × the pixels of filter samples in all (the shading
-                                  # stays within about 1 + edge_budget × the centres'); 0 = no limit
+    edge_budget: float = 1.0      # … their cost (samples × the centre's cut size) at most this × the
+                                  # centres' (edges.choose_samples); 0 = no limit
     tile_size: int = 64           # pixels per tile side
     threads: int = 0              # tiles rendered at once; 0 = every core (VPL tracing: vpl.TRACE_THREADS)
     seed: int = 0
