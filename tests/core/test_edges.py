@@ -179,6 +179,8 @@ def test08_settings_and_stats_say_when_it_is_off(box):
     out = mc.render(box, settings(edge_spp=9, spp=4))
     assert out.stats["edge_sampling"].startswith("off: spp 4")
     assert mc.render(box, settings()).stats["edge_sampling"] == "off"
+    mrcs = mc.render(box, settings(method="mrcs", edge_spp=9, rows=50, columns=100)).stats
+    assert mrcs["edge_sampling"].startswith("off: mrcs") and mrcs["pixel_filter"] == "pixel centre"
 
 
 def test09_esc_during_the_edge_pass_leaves_no_holes(box):

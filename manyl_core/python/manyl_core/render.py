@@ -243,7 +243,7 @@ class Renderer:
             "clamp_source": "user" if settings.clamp is not None else "auto: VPL spacing",
             "pixels": w * h, "region": out.region, "spp": settings.spp, "seed": settings.seed,
             "pixel_filter": ([settings.pixel_filter, settings.filter_width]
-                             if settings.samples_per_pixel_at_most() > 1 else "pixel centre"),
+                             if settings.spp > 1 or self.edge_spp else "pixel centre"),
             "edge_sampling": self._edge_stats(method),
             "threads": settings.worker_threads(),
             "gather_points": hits,
