@@ -199,6 +199,8 @@ def test09_esc_during_the_edge_pass_leaves_no_holes(box):
     out = mc.render(box, s, on_tile=on_tile, should_stop=lambda: state["stop"])
     assert out.cancelled and any(done > tiles for done, _ in state["calls"])
     assert state["calls"][-1][0] < state["calls"][-1][1]   # stopped before the last tile
+    progress = [done / total for done, total in state["calls"]]
+    assert progress == sorted(progress), "the progress went back between the passes"
     image = out.passes["Combined"][..., :3]
     assert np.all(np.isfinite(image))
     lit = centre[..., :3].max(axis=2) > 0

@@ -509,13 +509,15 @@ class Renderer:
         # contrast of the centres (over these tiles, within the budget), then the tiles that hold
         # an edge pixel again, for its filter samples (collect takes its centre out of the passes
         # first, so a render stopped meanwhile keeps the centres of the tiles not done).
-        done = run_tiles(range(len(tiles)), False, 0, len(tiles))
+        # Progress counts tile shadings: until the edge tiles are known, as if every tile were
+        # shaded twice (at most it is), so that done / total never goes back.
+        done = run_tiles(range(len(tiles)), False, 0, 2 * len(tiles))
         if cancelled:
             return cancelled
         pixels = np.concatenate(tiles)
         py, px = self._local(pixels)
         image = out.passes["Direct"] + out.passes["Indirect"] + out.passes["Emission"]
-        contrast = image_contrast(self._with_ring(image, run_method))[1:-1, 1:-1][py, px]
+        contrast = image_contrast(self._with_ring(image, run_method, totals))[1:-1, 1:-1][py, px]
         # A pixel's cost per sample: its centre's cut (lightcuts, mdlc; rays go with it) plus the
         # mean over the pixels, so that a background pixel beside an object is not free.
         cut = out.passes["Cut Size"][py, px, 0].astype(np.float64) if "Cut Size" in out.passes else np.ones(len(py))
@@ -528,11 +530,12 @@ class Renderer:
         return cancelled
 
 
-    def _with_ring(self, image: np.ndarray, run_method) -> np.ndarray:
+    def _with_ring(self, image: np.ndarray, run_method, totals: dict) -> np.ndarray:
         """The region's image of centres with a one-pixel border: the centres of the image's
-        pixels just outside the region, shaded here (`run_method`), so that the region's border
-        pixels are decided as in the whole frame; beyond the image's own border, each pixel
-        repeats (its contrast with it is 0, as image_contrast pads)."""
+        pixels just outside the region, shaded here (`run_method`; their shadow rays are added
+        to `totals`), so that the region's border pixels are decided as in the whole frame;
+        beyond the image's own border, each pixel repeats (its contrast with it is 0, as
+        image_contrast pads)."""
         ext = np.pad(image.astype(np.float64), ((1, 1), (1, 1), (0, 0)), mode="edge")
         cam = self.scene.camera
         x0, y0, x1, y1 = self.region
@@ -543,6 +546,8 @@ class Renderer:
             return ext
         gather = self._edge_gathers(ring, np.ones(len(ring), np.int64))[0]
         sub, client = run_method(gather)
+        if client is not None:
+            totals["shadow_rays"] += client.shadow_rays
         shaded = (np.zeros(0, np.int64), np.zeros((0, 3))) if client is None else (
             sub.pixel, (np.asarray(client.direct) + np.asarray(client.indirect)) * sub.throughput * sub.weight[:, None])
         values = np.zeros((len(ring), 3))
@@ -574,7 +579,9 @@ def region_pixels(region: tuple, width: int) -> np.ndarray:
 
 def render(scene: Scene, settings: RenderSettings | None = None, on_tile=None, should_stop=None,
            visibility=None, extra_lights: LightArrays | None = None, region=None) -> RenderOutput:
-    """Render `scene`. on_tile(output, tiles_done, tiles_total) after each tile; should_stop()
+    """Render `scene`. on_tile(output, tiles_done, tiles_total) after each tile (with edge
+    samples a tile counts once per pass, and tiles_total is twice the tiles until the edge tiles
+    are known, then the tiles and the edge tiles: done / total never goes back); should_stop()
     polled while tiles run (True stops within a tile); visibility(o, d, tmax) -> uint8 replaces
     embreex (a fake oracle in tests); extra_lights are added to the scene's (see Renderer);
     region (x0, y0, x1, y1) renders only those pixels (y from the bottom; see checked_region):
