@@ -57,7 +57,11 @@ def render_cycles(scene, samples: int, max_bounces: int = 0, seed: int = 0, deno
     cy.glossy_bounces = max_bounces if glossy else specular_bounces
     cy.transmission_bounces = specular_bounces
     cy.volume_bounces = 0
-    cy.transparent_max_bounces = 0
+    # Cycles counts a ray through a light's own shape (a point or spot of some radius) as a
+    # transparent bounce: at 0 the path ends there, so every sphere light blocks the indirect
+    # light of the others (600 lights of 4 cm in a closed room read indirect 0.590 against 0.684
+    # at 8, the same as with radius 0). Our lights have no shape: let paths through them.
+    cy.transparent_max_bounces = 8
     cy.sample_clamp_direct = 0.0
     cy.sample_clamp_indirect = 0.0
     cy.caustics_reflective = glossy   # light reflected by glossy surfaces onto diffuse ones
