@@ -79,8 +79,9 @@ def test04_headless_command_writes_exr_png_and_stats(tmp_path):
     channels = read_multilayer(out)
     assert any("Combined" in k for k in channels)
     # Progress on stderr (stage and tiles, an ETA once two tiles are done); a short summary
-    # on stdout, the whole record only in --stats.
-    assert "exporting scene" in result.stderr and "tile 1/1" in result.stderr
+    # on stdout, the whole record only in --stats. The one tile is shaded twice, its centres
+    # then its edge pixels' samples, and the count says so from the start (it never goes back).
+    assert "exporting scene" in result.stderr and "tile 1/2" in result.stderr and "tile 2/2" in result.stderr
     assert "method exhaustive:" in result.stdout and "shadow rays" in result.stdout
     assert len(result.stdout) < 3000 and "{" not in result.stdout
 
