@@ -327,6 +327,8 @@ class Exporter:
                           color=tuple(color), power=float(data.energy))
             if data.type in ("POINT", "SPOT"):
                 light.radius = float(data.shadow_soft_size)
+                # 4.0+, on by default; before 4.0 every Cycles point light was the soft disc
+                light.soft_falloff = bool(getattr(data, "use_soft_falloff", True))
             if data.type == "SPOT":
                 light.spot_size, light.spot_blend = float(data.spot_size), float(data.spot_blend)
             if data.type == "SUN":

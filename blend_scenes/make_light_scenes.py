@@ -99,6 +99,8 @@ def add_light(scene, light) -> bpy.types.Object:
         data.energy = light.power
     if light.type in ("POINT", "SPOT"):
         data.shadow_soft_size = light.radius
+        if hasattr(data, "use_soft_falloff"):  # 4.0+ (on by default there)
+            data.use_soft_falloff = light.soft_falloff
     if light.type == "SPOT":
         data.spot_size = light.spot_size
         data.spot_blend = light.spot_blend

@@ -38,6 +38,9 @@ inline LightKind checked_light_kind(int kind) {
 ///    (`emission_max` bounds that factor over ω for the light tree); -1: a cosine emitter;
 ///  - `spread` > 0: tan a of Blender's area-light spread (half angle a), Cycles' soft-box
 ///    profile on the cosine emission, max(0, tan a − tanθ)·spread_normalization(a) (shading.h).
+/// An omni light's `footprint` > 0 is Blender's Soft Falloff (Cycles' point light that is not a
+/// sphere): a disc of that area πs² facing each receiver, whose irradiance there is
+/// I·cosθ/(d² + s²), finite at any distance (shading.cpp, evaluate_light).
 struct PointLights {
     std::vector<float> position;   // N×3
     std::vector<float> direction;  // N×3
@@ -46,7 +49,7 @@ struct PointLights {
     std::vector<float> cone_cos;   // N: cosine of the cone's half angle (-2: no cone)
     std::vector<float> cone_smooth;// N: Blender's blend width in cosine units (0: hard edge)
     std::vector<uint8_t> indirect; // N
-    std::vector<float> footprint;  // N: patch area (0: a point)
+    std::vector<float> footprint;  // N: patch area (0: a point); omni: its soft-falloff disc's
     std::vector<int32_t> material; // N: BSDF VPL material (-1: cosine emitter)
     std::vector<float> incoming;   // N×3: BSDF VPL: unit direction back to where its light came from
     std::vector<float> emission_max;  // N: bound of a BSDF VPL's f·cos over directions (1 otherwise)

@@ -218,6 +218,7 @@ LightRecord light_record(const PointLights &lights, size_t i) {
     r.kind = kind;
     r.cone_cos = lights.cone_cos[i];
     r.cone_smooth = lights.cone_smooth[i];
+    if (lights.kind[i] == kOmni && !lights.footprint.empty()) r.footprint_radius = footprint_radius(lights.footprint[i]);
     if (lights.kind[i] == kOriented) {
         if (!lights.footprint.empty()) r.footprint_radius = footprint_radius(lights.footprint[i]);
         if (lights.bsdf_vpl(i)) {
@@ -311,8 +312,12 @@ bool evaluate_light(const LightRecord &light, const ShadingPoint &sp, const Shad
         if (kind == kOriented) {
             if (!oriented_geometric(light, options, to_light, d2, &wi, &geometric, out)) return false;
         } else {
+            // Soft Falloff (footprint_radius s > 0): Cycles' disc of radius s facing the receiver,
+            // on whose axis the receiver always is: irradiance I/(d² + s²) (footprint.h's V at
+            // ρ = 0), ≤ the point's 1/d², so the light tree's point bounds hold.
             wi = ray_dir;
-            geometric = Vec3{1.f, 1.f, 1.f} * (cone_factor(-dot(light.direction, wi), light.cone_cos, light.cone_smooth) / d2);
+            const float s2 = light.footprint_radius * light.footprint_radius;
+            geometric = Vec3{1.f, 1.f, 1.f} * (cone_factor(-dot(light.direction, wi), light.cone_cos, light.cone_smooth) / (d2 + s2));
         }
     }
     if (!(max_component(geometric) > 0.f) || dot(sp.ng, wi) <= 0.f || dot(sp.ng, ray_dir) <= 0.f) return false;

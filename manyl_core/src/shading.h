@@ -153,7 +153,7 @@ struct LightRecord {
     Vec3 position, direction, intensity;
     int32_t kind = kOmni;  ///< LightKind, | kIndirectBit for an indirect light
     float cone_cos = -2.f, cone_smooth = 0.f;
-    float footprint_radius = 0.f;  ///< oriented: radius of its footprint disc (footprint.h); 0: a point
+    float footprint_radius = 0.f;  ///< oriented: radius of its footprint disc (footprint.h); omni: of its soft-falloff disc; 0: a point
     int32_t material = -1;         ///< oriented: a BSDF VPL's material; -1: a cosine emitter
     Vec3 incoming;                 ///< a BSDF VPL's unit direction back to where its light came from
     float spread_tan = 0.f;        ///< oriented: tan a of its spread (0: none; PointLights::spread)

@@ -1,5 +1,7 @@
 """The exhaustive method: analytic radiance, the visibility protocol with fake oracles and
 with embreex, and the same image at any scale or distance from the origin."""
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -46,6 +48,55 @@ def test01_point_light_on_a_plane_is_analytic():
     expected = 0.5 / np.pi * P / (4 * np.pi) * cos / d2
     got = out.passes["Combined"].reshape(-1, 4)[g.pixel, 0]
     np.testing.assert_allclose(got, expected, rtol=2e-5)
+
+
+def soft_disc_irradiance(p, normal, centre, radius, intensity, n=400_000, seed=1):
+    """Cycles' Soft Falloff point light at `p` (rows) with unit `normal` (rows): a disc of
+    `radius` and radiance I/(πr²) facing p, i.e. a cone of sin²α = r²/(d² + r²) of constant
+    radiance, its projected solid angle integrated over the cone's directions above the horizon
+    (Monte Carlo, the same directions for every point)."""
+    rng = np.random.default_rng(seed)
+    u1, u2 = rng.random(n), rng.random(n)
+    out = np.empty(len(p))
+    for i, (x, nrm) in enumerate(zip(p, normal)):
+        w = centre - x
+        d2 = float(w @ w)
+        w /= np.sqrt(d2)
+        cos_a = np.sqrt(d2 / (d2 + radius ** 2))
+        ct = 1 - u1 * (1 - cos_a)
+        st = np.sqrt(1 - ct * ct)
+        t = np.cross(w, [1.0, 0, 0] if abs(w[0]) < 0.9 else [0, 1.0, 0])
+        t /= np.linalg.norm(t)
+        b = np.cross(w, t)
+        dirs = ct[:, None] * w + (st * np.cos(2 * np.pi * u2))[:, None] * t + (st * np.sin(2 * np.pi * u2))[:, None] * b
+        out[i] = intensity / (np.pi * radius ** 2) * np.mean(np.maximum(dirs @ nrm, 0)) * 2 * np.pi * (1 - cos_a)
+    return out
+
+
+def test01b_soft_falloff_is_cycles_disc_facing_the_receiver():
+    """Blender's Soft Falloff (its default): Cycles' disc of radius r facing each receiver. As
+    one light at the centre (a small share of the budget) it is exact on receivers that face it
+    and within 1 % elsewhere on a floor 1.25 r below; as the ball of samples that gives its
+    penumbrae (lights.py SOFT_BALL, SOFT_S2), within 1.5 % at every pixel and 1 % on the image
+    mean (measured: 0.03 % / 0.00 % and 0.94 % / +0.52 %). The sphere light (Soft Falloff off) is
+    60 % brighter right below (d²/(d² + r²))."""
+    P, r, pos = 200.0, 0.4, np.array([0.3, -0.2, 0.5])
+    light = Light("Soft", "POINT", at(pos), power=P, radius=r, soft_falloff=True)
+    scene = plane_scene(light)
+    g = gather_points(scene, Tracer(scene.vertices, scene.triangles))
+    p = g.position.astype(np.float64) + scene.origin
+    exact = 0.5 / np.pi * soft_disc_irradiance(p, np.tile([0, 0, 1.0], (len(p), 1)), pos, r, P / (4 * np.pi))
+    for budget, pixel_tol, mean_tol in ((16, 0.01, 0.005), (4096, 0.015, 0.01)):
+        out = mc.render(scene, mc.RenderSettings(indirect=False, method="exhaustive", light_budget=budget))
+        got = out.passes["Combined"].reshape(-1, 4)[g.pixel, 0]
+        rel = got / exact - 1
+        print(f"budget {budget}: worst pixel {np.abs(rel).max():.4f}, mean {got.mean() / exact.mean() - 1:+.4f}")
+        assert np.abs(rel).max() < pixel_tol and abs(got.mean() / exact.mean() - 1) < mean_tol
+    sphere = mc.render(plane_scene(dataclasses.replace(light, soft_falloff=False)),
+                       mc.RenderSettings(indirect=False, method="exhaustive", light_budget=4096))
+    below = np.argmin(np.sum((p[:, :2] - pos[:2]) ** 2, axis=1))
+    ratio = sphere.passes["Combined"].reshape(-1, 4)[g.pixel, 0][below] / exact[below]
+    assert 1.5 < ratio < 1.7
 
 
 def test02_sun_on_a_plane_is_analytic():

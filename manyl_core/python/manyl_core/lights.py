@@ -12,6 +12,11 @@ environment.py; indirect light (VPLs): vpl.py.
   sees the whole sphere, so with fewer than SPHERE_MIN_SAMPLES of the budget it stays that
   point (said in the statistics). A SPOT of radius r is the same ball of lights, each with
   the spot's cone.
+- With Soft Falloff (Blender's default since 4.0; Cycles' point light that is not a sphere) the
+  light is a disc of radius r facing each receiver: irradiance I·cosθ/(d² + r²), finite at
+  any distance, where the sphere's is I·cosθ/d² (25 % more at d = 2r). Each light then carries
+  a soft-falloff disc (its footprint, evaluated as I/(d² + s²): scene_data.h): the point at
+  the centre with s = r, or a ball of SOFT_BALL·r with s² = SOFT_S2·r² (sphere_light).
 - Budget: `settings.light_budget` point lights are shared over the emitters that can use more
   than one (area, emissive mesh, sun with an angle, world, point or spot with a radius) by
   their power, at least one each; a point or spot of radius 0 is always one light. Directional emitters are compared by the power they
@@ -62,7 +67,11 @@ def point_lights(lights: list[Light]) -> LightArrays:
     color = np.array([light.color for light in lights], np.float64).reshape(-1, 3)
     power = np.array([light.power for light in lights], np.float64)
     cone_cos, cone_smooth = spot_cones(lights)
-    return LightArrays.make(position, axis, color * power[:, None] / (4 * np.pi), OMNI, cone_cos, cone_smooth)
+    # A soft-falloff light of radius r kept as its centre is exactly its disc on a receiver that
+    # faces it (footprint πr²); a sphere light kept as its centre is the point.
+    soft = np.array([np.pi * light.radius ** 2 if light.soft_falloff else 0.0 for light in lights], np.float64)
+    return LightArrays.make(position, axis, color * power[:, None] / (4 * np.pi), OMNI, cone_cos, cone_smooth,
+                            footprint=soft)
 
 
 def spot_cones(lights: list[Light]) -> tuple[np.ndarray, np.ndarray]:
@@ -75,6 +84,14 @@ def spot_cones(lights: list[Light]) -> tuple[np.ndarray, np.ndarray]:
 
 
 SPHERE_MIN_SAMPLES = 32  # fewer would draw banded penumbrae
+#: A soft-falloff light's ball of samples (module doc): SOFT_BALL·r wide, each sample a disc of
+#: s² = SOFT_S2·r². Against the disc facing the receiver (Cycles' soft falloff), over receivers
+#: facing it or tilted 60° at 1–8 radii: within 1.5 % from 1.25 r on, −5 % at r (the sphere, a
+#: ball of r with s = 0, is +144 % at 1.25 r and +6 % at 4 r; the centre alone with s = r is exact
+#: on a receiver facing it but draws hard shadows; a ball of 0.5 r is −3 % at 1.25 r and +0.7 %
+#: at 2–4 r at best). Its penumbrae are those of a ball 0.4 times the disc's size
+#: (test_exhaustive.py test01b).
+SOFT_BALL, SOFT_S2 = 0.4, 0.92
 
 
 def sphere_light(light: Light, count: int, rng: np.random.Generator) -> LightArrays:
@@ -92,11 +109,13 @@ def sphere_light(light: Light, count: int, rng: np.random.Generator) -> LightArr
     u = (rng.permutation(count) + rng.random(count)) / count
     phi = np.linspace(0.0, 0.5 * np.pi, 4097)
     cdf = (2 * phi - np.sin(2 * phi)) / np.pi
-    radius = light.radius * np.sin(np.interp(u, cdf, phi))
+    ball = light.radius * (SOFT_BALL if light.soft_falloff else 1.0)
+    radius = ball * np.sin(np.interp(u, cdf, phi))
     intensity = np.asarray(light.color) * light.power / (4 * np.pi * count)
     cone_cos, cone_smooth = spot_cones([light])  # a SPOT's cone on every sample, measured from it
+    soft = np.pi * SOFT_S2 * light.radius ** 2 if light.soft_falloff else 0.0
     return LightArrays.make(position + radius[:, None] * directions, axis, np.tile(intensity, (count, 1)), OMNI,
-                            cone_cos[0], cone_smooth[0])
+                            cone_cos[0], cone_smooth[0], footprint=soft)
 
 
 @dataclass

@@ -44,6 +44,7 @@ class Light:
     color: tuple = (1.0, 1.0, 1.0)
     power: float = 10.0            # W (POINT, SPOT, AREA) or W/m² (SUN strength)
     radius: float = 0.0            # shadow_soft_size of POINT / SPOT
+    soft_falloff: bool = False     # POINT / SPOT: Blender's Soft Falloff (a disc facing the receiver; lights.py)
     spot_size: float = np.pi / 4   # full cone angle
     spot_blend: float = 0.15
     angle: float = 0.0             # SUN angular diameter

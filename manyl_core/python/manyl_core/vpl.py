@@ -90,8 +90,9 @@ class PathSource:
         self.factor = cone_power_factor(lights.kind, lights.cone_cos, lights.cone_smooth)
 
     def sample(self, n: int, rng: np.random.Generator):
-        """(origins, directions, tmax, flux per path for one path in all) for n paths, in a
-        random order (so that any prefix of them is an unbiased subset)."""
+        """(origins, directions, tmax, flux per path for one path in all, s² of each path's
+        soft-falloff disc — 0 but for omni lights with Soft Falloff, lights.py) for n paths, in
+        a random order (so that any prefix of them is an unbiased subset)."""
         pick, _ = stratified_choice(self.weight, n, rng)
         # Each set is stratified on its own; shuffled against each other so that a light's
         # place in the CDF (and with it, its position) does not steer its direction.
@@ -122,7 +123,8 @@ class PathSource:
                            * spread_profile(cos_axis, L.spread[pick]))
         scale = self.total / self.weight[pick] * profile / self.factor[pick]
         flux = self.power[pick] * scale[:, None]
-        return origins, dirs, tmax, flux
+        soft2 = np.where(omni, L.footprint[pick].astype(np.float64) / np.pi, 0.0)
+        return origins, dirs, tmax, flux, soft2
 
     def _disc_rays(self, towards: np.ndarray, uv: np.ndarray):
         """Rays along −towards from a disc of radius R in front of the scene's bounding sphere."""
@@ -170,7 +172,7 @@ def trace_paths(scene, source, tracer, settings, materials, n, rng):
     """Trace n paths; returns a dict of their VPLs (path index, position, normal, intensity,
     material, incoming, emission_max, triangle), intensities for a flux normalised to one path
     in all. `materials` is a MaterialTable (it grows by the textured hits' rows)."""
-    origins, dirs, tmax, flux = source.sample(n, rng)
+    origins, dirs, tmax, flux, soft2 = source.sample(n, rng)
     path = np.arange(n)
     out = []
     for bounce in range(settings.bounces):
@@ -179,6 +181,11 @@ def trace_paths(scene, source, tracer, settings, materials, n, rng):
         hits = tracer.intersect(origins, dirs, tmax)
         hit, p, normal, mat, error = hit_frame(scene, hits, origins, dirs)
         path, flux, incoming = path[hit], flux[hit], -dirs[hit]
+        if bounce == 0 and np.any(soft2 > 0):
+            # A soft-falloff light lights a surface at distance t by t²/(t² + s²) of the point's
+            # irradiance (shading.cpp, evaluate_light): so does the path's first hit.
+            t2 = np.sum((p - origins[hit]) ** 2, axis=1)
+            flux = flux * (t2 / (t2 + soft2[hit]))[:, None]
         tri = np.asarray(hits["primID"])[hit]
         table, mat = materials.at_hits(scene, tri, np.asarray(hits["u"])[hit], np.asarray(hits["v"])[hit],
                                        normal, mat)
