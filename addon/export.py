@@ -112,14 +112,18 @@ class Exporter:
         if mat.node_tree is None:
             return fallback
         output = mat.node_tree.get_output_node("ALL") or mat.node_tree.get_output_node("CYCLES")
-        if output is None:
-            return fallback
-        for socket in ("Volume", "Displacement"):
-            if socket in output.inputs and output.inputs[socket].is_linked:
-                self.warn(f"material '{name}': its {socket.lower()} shader is not supported and is "
-                          "ignored")
-        if not output.inputs["Surface"].is_linked:
-            return fallback
+        if output is not None:
+            for socket in ("Volume", "Displacement"):
+                if socket in output.inputs and output.inputs[socket].is_linked:
+                    self.warn(f"material '{name}': its {socket.lower()} shader is not supported and is "
+                              "ignored")
+        if output is None or not output.inputs["Surface"].is_linked:
+            # Cycles renders a node material without a surface shader black (it neither
+            # reflects nor emits).
+            self.warn(f"material '{name}': " + ("no Material Output node" if output is None else
+                                                "nothing is linked to its output's Surface")
+                      + ": rendered black, as Cycles does")
+            return Material(name=name, base_color=(0.0, 0.0, 0.0), specular_ior_level=0.0)
         node = output.inputs["Surface"].links[0].from_node
         owner = f"material '{name}'"
         if node.type == "BSDF_PRINCIPLED":
@@ -168,8 +172,8 @@ class Exporter:
             strength = self._input(node, "Strength", default=1.0, owner=owner)
             return Material(name=name, base_color=(0.0, 0.0, 0.0), specular_ior_level=0.0,
                             emission=tuple(c * strength for c in color))
-        self.warn(f"material '{name}': shader '{node.bl_idname}' is not supported; its viewport "
-                  "colour is used as a diffuse material")
+        self.warn(f"material '{name}': shader '{node.bl_label}' (node '{node.name}') is not supported; its "
+                  "viewport colour is used as a diffuse material")
         return fallback
 
     # Meshes --------------------------------------------------------------------------------
@@ -325,6 +329,7 @@ class Exporter:
                 color *= np.array(data.temperature_color, np.float64)
             light = Light(name=ob.name, type=data.type, matrix_world=np.array(inst.matrix_world, np.float64),
                           color=tuple(color), power=float(data.energy))
+            self.warn_light_transform(ob.name, data.type, light.matrix_world)
             if data.type in ("POINT", "SPOT"):
                 light.radius = float(data.shadow_soft_size)
                 # 4.0+, on by default; before 4.0 every Cycles point light was the soft disc
@@ -339,6 +344,28 @@ class Exporter:
                 light.normalize = bool(getattr(data, "normalize", True))
             out.append(light)
         return out
+
+    def warn_light_transform(self, name: str, kind: str, m: np.ndarray) -> None:
+        """What a light's transform does in Cycles that the exported light does not: a spot's
+        cone stretched by a non-uniform scale (Cycles tests the cone on the direction in the
+        light's own scaled frame; ours stays round and keeps its angle), and an area light whose
+        transform is sheared (a rotated light under a non-uniformly scaled parent), where Cycles
+        emits along its −Z, not along the normal of its x–y plane as ours does."""
+        x, y, z = m[:3, 0], m[:3, 1], m[:3, 2]
+        scale = [float(np.linalg.norm(v)) for v in (x, y, z)]
+        if kind == "SPOT" and max(scale) - min(scale) > 1e-3 * max(scale):
+            self.warn(f"spot light '{name}': its non-uniform scale ({', '.join(f'{v:.3g}' for v in scale)}) is "
+                      "not supported: its cone is rendered round and as wide as unscaled, where Cycles "
+                      "stretches it")
+        if kind == "AREA":
+            cross, lz = np.cross(x, y), float(np.linalg.norm(z))
+            if lz > 0 and np.linalg.norm(cross) > 0:
+                cos = abs(float(np.dot(cross, z))) / (float(np.linalg.norm(cross)) * lz)
+                angle = math.degrees(math.acos(min(cos, 1.0)))
+                if angle > 0.5:
+                    self.warn(f"area light '{name}': its transform is sheared (a rotated light under a "
+                              f"non-uniformly scaled parent): its −Z is {angle:.0f}° from the normal of its plane; "
+                              "rendered emitting along that normal, where Cycles emits along −Z")
 
     def camera(self) -> Camera:
         scene = self.scene
@@ -376,7 +403,8 @@ class Exporter:
             return World()
         node = output.inputs["Surface"].links[0].from_node
         if node.type != "BACKGROUND":
-            self.warn(f"world '{world.name}': shader '{node.bl_idname}' is not supported; the world is black")
+            self.warn(f"world '{world.name}': shader '{node.bl_label}' (node '{node.name}') is not supported; "
+                      "the world is black")
             return World()
         if node.inputs["Strength"].is_linked:
             self.warn(f"world '{world.name}': the Background strength is linked to a node; its "

@@ -295,9 +295,9 @@ def main(argv=None) -> int:
     import bpy
     import addon
 
-    open_scene(bpy, scene_path)
-    if not hasattr(bpy.types.Scene, "manyl"):
+    if not hasattr(bpy.types.Scene, "manyl"):   # before the file: it names our engine
         addon.register()
+    open_scene(bpy, scene_path)
     scene = bpy.context.scene
     scene.render.engine = "MANYLIGHTS"
     apply_settings(scene, args)

@@ -82,6 +82,7 @@ def test04_headless_command_writes_exr_png_and_stats(tmp_path):
     # on stdout, the whole record only in --stats. The one tile is shaded twice, its centres
     # then its edge pixels' samples, and the count says so from the start (it never goes back).
     assert "exporting scene" in result.stderr and "tile 1/2" in result.stderr and "tile 2/2" in result.stderr
+    assert "not available" not in result.stderr   # the engine is registered before the file opens
     assert "method exhaustive:" in result.stdout and "shadow rays" in result.stdout
     assert len(result.stdout) < 3000 and "{" not in result.stdout
 

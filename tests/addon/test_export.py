@@ -159,3 +159,39 @@ def test04_export_reads_glass_and_the_light_path_bounces():
     br.ensure_registered()
     settings = engine.render_settings(scene.manyl, 1, scene)
     assert (settings.max_bounces, settings.glossy_bounces, settings.transmission_bounces) == (7, 3, 5)
+
+
+def test05_materials_without_a_surface_render_black_and_others_are_named(scene):
+    """A node material whose output has no Surface link, or that has no Material Output, is
+    black in Cycles: exported black (no reflection, no emission) and said; an unsupported
+    shader is named by its label (a Glossy BSDF, not 'ShaderNodeBsdfAnisotropic'); the light
+    soft falloff is read (on by default)."""
+    unlinked = bpy.data.materials.new("Unlinked")
+    unlinked.use_nodes = True
+    tree = unlinked.node_tree
+    tree.links.remove(tree.nodes["Material Output"].inputs["Surface"].links[0])
+    no_output = bpy.data.materials.new("NoOutput")
+    no_output.use_nodes = True
+    no_output.node_tree.nodes.remove(no_output.node_tree.nodes["Material Output"])
+    glossy = bpy.data.materials.new("Shiny")
+    glossy.use_nodes = True
+    nodes = glossy.node_tree.nodes
+    node = nodes.new("ShaderNodeBsdfGlossy")
+    glossy.node_tree.links.new(node.outputs[0], nodes["Material Output"].inputs["Surface"])
+    for i, mat in enumerate((unlinked, no_output, glossy)):
+        plane = br.add_plane(f"P{i}", size=1.0, material=mat)
+        plane.location.x = 1.5 * i
+    br.add_camera((0, 0, 5), (0, 0, 0), 16, 16)
+    light = br.add_light("Bulb", "POINT", (0, 0, 2), energy=10.0, shadow_soft_size=0.2)
+    core = export_scene(bpy.context.evaluated_depsgraph_get())
+    mats = {m.name: m for m in core.materials}
+    for name in ("Unlinked", "NoOutput"):
+        assert mats[name].base_color == (0.0, 0.0, 0.0) and mats[name].specular_ior_level == 0.0
+        assert not any(mats[name].emission)
+    assert any("'Unlinked'" in w and "Surface" in w and "black" in w for w in core.warnings), core.warnings
+    assert any("'NoOutput'" in w and "no Material Output" in w for w in core.warnings), core.warnings
+    assert any("'Shiny'" in w and "'Glossy BSDF'" in w for w in core.warnings), core.warnings
+    (bulb,) = core.lights
+    assert bulb.soft_falloff and bulb.radius == pytest.approx(0.2)
+    light.data.use_soft_falloff = False
+    assert not export_scene(bpy.context.evaluated_depsgraph_get()).lights[0].soft_falloff
