@@ -13,8 +13,8 @@ import numpy as np
 import manyl_core
 from manyl_core import Camera, Light, Material, Scene, World
 from manyl_core.specular import SPECULAR_ROUGHNESS
-from manyl_core.textures import SceneTextures, TextureImage
-from manyl_core.world import euler_xyz
+from manyl_core.textures import SceneTextures, TextureImage, srgb_to_linear
+from manyl_core.world import euler_xyz, mirror_ball_to_equirect, upsample_encoded
 
 from .shader_nodes import TEXTURED_INPUTS, compile_material
 
@@ -414,10 +414,14 @@ class Exporter:
         if color_in.is_linked:
             source = color_in.links[0].from_node
             if source.type == "TEX_ENVIRONMENT" and source.image is not None:
-                return World(color=(0.0, 0.0, 0.0), strength=strength,
-                             envmap=self.image_pixels(source.image) * strength,
-                             envmap_matrix=self.envmap_rotation(source),
-                             envmap_closest=source.interpolation == "Closest")
+                closest = source.interpolation == "Closest"
+                pixels, srgb = self.image_pixels(source.image)
+                if source.projection == "MIRROR_BALL":   # resampled in its stored values, as read
+                    pixels = mirror_ball_to_equirect(pixels, closest)
+                if srgb:   # an 8-bit sRGB image: interpolated encoded, then decoded (world.py)
+                    pixels = srgb_to_linear(pixels if closest else upsample_encoded(pixels)).astype(np.float32)
+                return World(color=(0.0, 0.0, 0.0), strength=strength, envmap=pixels * strength,
+                             envmap_matrix=self.envmap_rotation(source), envmap_closest=closest)
             self.warn(f"world '{world.name}': the Background colour is driven by a '{source.bl_idname}' node, "
                       "which is not supported; its default colour is used")
         return World(color=tuple(color_in.default_value)[:3], strength=strength)
@@ -441,14 +445,18 @@ class Exporter:
         rotation = euler_xyz(tuple(mapping.inputs["Rotation"].default_value))
         return rotation.T if mapping.vector_type == "TEXTURE" else rotation
 
-    def image_pixels(self, image) -> np.ndarray:
+    def image_pixels(self, image) -> tuple[np.ndarray, bool]:
+        """(an environment image's RGB, rows from the bottom, whether it is still sRGB-encoded),
+        read in its colour space as surface textures are (image_texture_pixels): an 8-bit sRGB
+        image encoded (the caller decodes it after interpolating), the others linear."""
         w, h = image.size
         if w == 0 or h == 0:
             self.warn(f"image '{image.name}' has no pixels (missing file?); the world is black")
-            return np.zeros((1, 1, 3), np.float32)
-        px = np.empty(w * h * image.channels, np.float32)
-        image.pixels.foreach_get(px)
-        return px.reshape(h, w, image.channels)[..., :3].copy()
+            return np.zeros((1, 1, 3), np.float32), False
+        texture = image_texture_pixels(image, self.warn)
+        px = texture.pixels[..., :3]
+        px = px.astype(np.float32) / np.float32(255.0) if px.dtype == np.uint8 else px.astype(np.float32)
+        return px, texture.srgb
 
     def scene_textures(self) -> SceneTextures | None:
         """The programs and per-corner attributes of every triangle (zeros where an object has

@@ -1,5 +1,5 @@
 """The world seen by camera rays that miss: Blender's Background radiance (Color × Strength),
-or an equirectangular environment map."""
+or an equirectangular environment map (a mirror-ball image is resampled into one)."""
 from __future__ import annotations
 
 import numpy as np
@@ -45,6 +45,67 @@ def envmap_lookup(world: World, directions: np.ndarray) -> np.ndarray:
     top = img[yb, xa] * (1 - tx) + img[yb, xb] * tx
     bottom = img[ya, xa] * (1 - tx) + img[ya, xb] * tx
     return (bottom * (1 - ty) + top * ty).astype(np.float32)
+
+
+def mirror_ball_to_equirect(ball: np.ndarray, closest: bool = False) -> np.ndarray:
+    """An Environment Texture's Mirror Ball image (H×W×C, rows from the bottom) resampled into
+    the equirectangular map envmap_lookup reads, 2R wide and R = min(4H, 2048) high (finer than
+    the ball's texels but at its rim, which holds the back hemisphere; a 4K ball gives 8M
+    texels): each map pixel's direction d goes to the ball by Cycles' direction_to_mirrorball
+    (kernel/camera/projection.h: d.y −= 1, divided by 2√(−d.y / 2), u = (d.x + 1)/2,
+    v = (d.z + 1)/2), read bilinearly (or the nearest texel), clamped at the ball's border."""
+    ball = np.asarray(ball, np.float32)
+    h, w = ball.shape[:2]
+    rows = int(np.clip(4 * h, 2, 2048))
+    cols = 2 * rows
+    v = (np.arange(rows) + 0.5) / rows
+    u = (np.arange(cols) + 0.5) / cols
+    elevation = np.pi * (v - 0.5)[:, None]
+    azimuth = 2 * np.pi * (0.5 - u)[None, :]   # envmap_lookup's u = 0.5 − atan2(dy, dx)/2π
+    d = np.stack(np.broadcast_arrays(np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth),
+                                     np.sin(elevation)), axis=-1).reshape(-1, 3)
+    d[:, 1] -= 1.0
+    div = 2.0 * np.sqrt(np.maximum(-0.5 * d[:, 1], 0.0))
+    d = np.where((div > 0)[:, None], d / np.where(div > 0, div, 1.0)[:, None], d)
+    bu, bv = 0.5 * (d[:, 0] + 1.0), 0.5 * (d[:, 2] + 1.0)
+    if closest:
+        x = np.clip((bu * w).astype(np.int64), 0, w - 1)
+        y = np.clip((bv * h).astype(np.int64), 0, h - 1)
+        return ball[y, x].reshape(rows, cols, -1)
+    fx, fy = bu * w - 0.5, bv * h - 0.5
+    x0, y0 = np.floor(fx).astype(np.int64), np.floor(fy).astype(np.int64)
+    tx, ty = (fx - x0)[:, None], (fy - y0)[:, None]
+    xa, xb = np.clip(x0, 0, w - 1), np.clip(x0 + 1, 0, w - 1)
+    ya, yb = np.clip(y0, 0, h - 1), np.clip(y0 + 1, 0, h - 1)
+    top = ball[yb, xa] * (1 - tx) + ball[yb, xb] * tx
+    bottom = ball[ya, xa] * (1 - tx) + ball[ya, xb] * tx
+    return (bottom * (1 - ty) + top * ty).astype(np.float32).reshape(rows, cols, -1)
+
+
+#: An 8-bit sRGB map is interpolated in its encoded values and decoded after (Cycles:
+#: NODE_IMAGE_COMPRESS_AS_SRGB), a curve the decoded texels' interpolation does not follow
+#: around a bright texel (a 64 × 32 map with a sun spot read 1.17× Cycles' light decoded texel
+#: by texel, 0.997 with Closest). So such a map is upsampled in its encoded values by the same
+#: bilinear rule before it is decoded, to at most this many texels and 4× per axis.
+SRGB_UPSAMPLED_TEXELS = 4_000_000
+
+
+def upsample_encoded(img: np.ndarray) -> np.ndarray:
+    """An equirectangular map (H×W×C, rows from the bottom) upsampled k× per axis by
+    envmap_lookup's bilinear rule (between texel centres, u wrapping, v clamped), k the largest
+    of 1…4 that keeps it within SRGB_UPSAMPLED_TEXELS."""
+    h, w = img.shape[:2]
+    k = int(max(1, min(4, np.floor(np.sqrt(SRGB_UPSAMPLED_TEXELS / max(h * w, 1))))))
+    if k == 1:
+        return img
+    fx = (np.arange(w * k) + 0.5) / k - 0.5
+    fy = (np.arange(h * k) + 0.5) / k - 0.5
+    x0, y0 = np.floor(fx).astype(np.int64), np.floor(fy).astype(np.int64)
+    tx, ty = (fx - x0)[None, :, None], (fy - y0)[:, None, None]
+    xa, xb = x0 % w, (x0 + 1) % w
+    ya, yb = np.clip(y0, 0, h - 1), np.clip(y0 + 1, 0, h - 1)
+    rows = img[ya] * (1 - ty) + img[yb] * ty
+    return (rows[:, xa] * (1 - tx) + rows[:, xb] * tx).astype(np.float32)
 
 
 def background_radiance(world: World, directions: np.ndarray) -> np.ndarray:
