@@ -121,3 +121,41 @@ def test03_colour_spaces_convert_as_blender_does(scene, tmp_path, space):
     # Cycles stores the converted image as half floats: agreement to their precision.
     positive = cycles >= 0
     assert np.abs(ours - cycles)[positive].max() <= 2e-3 * max(1.0, float(cycles.max())), space
+
+
+def test04_textured_emitter_power_is_its_textures_mean(scene):
+    """A two-triangle emissive quad under a 7× checker (Emission colour from the texture): each
+    triangle's mean radiance, to which the samples' total power is scaled (surface_lights.py
+    emissive_mesh), within 0.5 % of a 200,000-point average. Measured: 0.9974 (16 points a
+    triangle, as before: 0.765)."""
+    import math
+    from manyl_core import surface_lights
+    from manyl_core.light_arrays import luminance
+    mat = bpy.data.materials.new("Glow")
+    if mat.node_tree is None:
+        mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    nodes.remove(nodes["Principled BSDF"])
+    emission = nodes.new("ShaderNodeEmission")
+    emission.inputs["Strength"].default_value = 8.0
+    checker = nodes.new("ShaderNodeTexChecker")
+    checker.inputs["Scale"].default_value = 7.0
+    checker.inputs["Color1"].default_value, checker.inputs["Color2"].default_value = (1, 1, 1, 1), (0, 0, 0, 1)
+    links.new(nodes.new("ShaderNodeTexCoord").outputs["UV"], checker.inputs["Vector"])
+    links.new(checker.outputs["Color"], emission.inputs["Color"])
+    links.new(emission.outputs[0], nodes["Material Output"].inputs["Surface"])
+    quad = br.add_mesh("Glow", [(-1, 0, 0), (1, 0, 0), (1, 0, 1.2), (-1, 0, 1.2)], [(0, 1, 2, 3)], material=mat)
+    quad.data.uv_layers.new(name="UVMap").uv.foreach_set("vector", np.array([0, 0, 1, 0, 1, 1, 0, 1], np.float32))
+    br.add_camera((0, -4, 0.6), (math.radians(90), 0, 0), 16, 16)
+    core = export.export_scene(bpy.context.evaluated_depsgraph_get())
+    index, radiance = surface_lights.emissive_triangles(core)
+    _, area, _ = surface_lights.triangle_geometry(core, index)
+    rng = np.random.default_rng(0)
+    dense = []
+    for t in index:
+        r = rng.random((200_000, 2))
+        s = np.sqrt(r[:, 0])
+        dense.append(tx.emission_at(core, np.full(len(r), t), s * (1 - r[:, 1]), s * r[:, 1]).mean(axis=0))
+    ratio = luminance((radiance * area[:, None]).sum(axis=0)) / luminance((np.array(dense) * area[:, None]).sum(axis=0))
+    print(f"textured emitter: power {ratio:.4f} of the dense average")
+    assert len(index) == 2 and abs(ratio - 1) <= 0.005

@@ -106,6 +106,10 @@ def area_light(light: Light, count: int, rng: np.random.Generator) -> LightArray
                             spread=spread_tangent(light.spread))
 
 
+#: Points over which textured emitters' triangles are averaged, in all (emissive_triangles).
+TEXTURED_MEAN_POINTS = 1 << 20
+
+
 def emissive_triangles(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
     """(indices of the emissive triangles, their RGB radiance). Refuses negative emission."""
     emission = np.array([m.emission for m in scene.materials], np.float64).reshape(-1, 3)
@@ -115,10 +119,15 @@ def emissive_triangles(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
     if not len(scene.tri_material):
         return np.zeros(0, np.int64), np.zeros((0, 3))
     radiance = emission[scene.tri_material]
-    # Textured emitters (textures.py): each triangle by its average over a grid of points.
+    # Textured emitters (textures.py): each triangle by its average over a grid of points, as
+    # fine as TEXTURED_MEAN_POINTS allows (16–65,536 a triangle): the samples' total power is
+    # scaled to it (emissive_mesh), so a coarse mean is the emitter's power error — 16 points
+    # read a quad under a 7× checker at 0.765 of its power (a sweep of scenes the project did
+    # not build).
     textured = np.flatnonzero(emits_texture(scene)[scene.tri_material])
     if len(textured):
-        radiance[textured] = triangle_mean_emission(scene, textured)
+        per_triangle = int(np.clip(TEXTURED_MEAN_POINTS // len(textured), 16, 65536))
+        radiance[textured] = triangle_mean_emission(scene, textured, per_triangle)
     index = np.flatnonzero(luminance(radiance) > 0)
     return index, radiance[index]
 
