@@ -187,14 +187,15 @@ def test10_a_checker_plane_renders_base_over_pi_times_irradiance():
 
 
 def test11_texel_rows_are_clamped_and_finite():
-    """Values outside the model's domain are clamped as Scene clamps materials; NaN becomes 0."""
+    """Values outside the model's domain are clamped as Scene clamps materials (a base colour
+    above 1 stays, as Cycles keeps it); NaN becomes 0."""
     ops = [tx.Op("const", (0,), params={"value": (2.0, -1.0, float("nan"))}),
            tx.Op("const", (1,), params={"value": 5.0}), tx.Op("const", (2,), params={"value": -3.0})]
     q = Quad({0: prog(ops, {"base_color": 0, "roughness": 1, "emission_color": 0, "emission_strength": 2})})
     textured, rows, _, _ = tx.shade_points(q.scene, np.array([0]), np.array([0.2]), np.array([0.2]),
                                            np.array([[0.0, 0.0, 1.0]]))
     assert textured[0]
-    assert rows[0, :5] == pytest.approx([1.0, 0.0, 0.0, 0.0, 1.0])
+    assert rows[0, :5] == pytest.approx([2.0, 0.0, 0.0, 0.0, 1.0])
     # emission (2, −1, 0) × −3 = (−6, 3, 0): negative light is not rendered, the channel is 0
     assert rows[0, 5:] == pytest.approx([0.0, 3.0, 0.0])
 

@@ -187,7 +187,9 @@ class Scene:
             raise SceneError(f"material '{m.name}': metallic/roughness/ior/specular_ior_level/transmission "
                              "is not finite")
         clamped = replace(
-            m, base_color=tuple(float(np.clip(c, 0, 1)) for c in m.base_color),
+            # A base colour above 1 is kept, as Cycles keeps it for the diffuse base (the
+            # core clamps the metal's F0 and the transmission tints to 1).
+            m, base_color=tuple(float(max(c, 0.0)) for c in m.base_color),
             metallic=float(np.clip(m.metallic, 0, 1)), roughness=float(np.clip(m.roughness, 0, 1)),
             ior=float(max(m.ior, 1e-5)), specular_ior_level=float(max(m.specular_ior_level, 0.0)),
             specular_tint=tuple(float(max(c, 0.0)) for c in m.specular_tint),

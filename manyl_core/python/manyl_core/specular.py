@@ -156,8 +156,11 @@ class SpecularTable:
         self.glass_ior = np.array([max(m.ior, 1e-5) for m in materials])
         self.glass_f0 = np.where(glass[:, None], 1.0, tint) * f0_from_ior(self.glass_ior)[:, None]
         self.glass_f0_real = f0_from_ior(self.glass_ior)
-        self.reflect_tint = np.where(glass[:, None], base, 1.0)
-        self.refract_tint = np.where(glass[:, None], base, np.sqrt(np.clip(base, 0.0, None)))
+        # Transmission tints take the base colour clamped to [0, 1], as Cycles' (its diffuse
+        # base alone keeps a colour above 1).
+        clamped = np.clip(base, 0.0, 1.0)
+        self.reflect_tint = np.where(glass[:, None], clamped, 1.0)
+        self.refract_tint = np.where(glass[:, None], clamped, np.sqrt(clamped))
         # The gather point's share at a specular surface: delta materials gather their base
         # (gathered_material) × w_layer; rough ones lose their transmission's share.
         self.delta = delta

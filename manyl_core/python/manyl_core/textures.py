@@ -494,7 +494,8 @@ def evaluate(program: TextureProgram, points: ShadingPoints, images: list) -> di
 def texel_rows(scene, material: np.ndarray, values: dict) -> np.ndarray:
     """N×8 TEXEL_COLUMNS for points of one material: the program's values where it has them,
     the material's constants elsewhere, clamped into the model's domain as Scene clamps
-    materials (base colour, metallic and roughness to [0, 1], emission to ≥ 0)."""
+    materials (base colour to ≥ 0 — above 1 it stays, as Cycles keeps it for the diffuse base —,
+    metallic and roughness to [0, 1], emission to ≥ 0)."""
     m = scene.materials[int(material)]
     n = len(next(iter(values.values()))) if values else 0
     rows = np.empty((n, 8))
@@ -505,7 +506,8 @@ def texel_rows(scene, material: np.ndarray, values: dict) -> np.ndarray:
         rows[:, 5:8] = values["emission_color"] * values["emission_strength"][:, None]
     else:
         rows[:, 5:8] = m.emission
-    rows[:, 0:5] = np.clip(rows[:, 0:5], 0.0, 1.0)
+    rows[:, 0:3] = np.maximum(rows[:, 0:3], 0.0)
+    rows[:, 3:5] = np.clip(rows[:, 3:5], 0.0, 1.0)
     rows[:, 5:8] = np.maximum(rows[:, 5:8], 0.0)
     return rows
 
