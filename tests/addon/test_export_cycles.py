@@ -1,5 +1,6 @@
-"""Lights under transforms Blender users make — parented to a non-uniformly scaled empty,
-scaled themselves — exported as Cycles renders them, and said so where they are not."""
+"""What the exporter reads as Cycles renders it, or says where it does not: lights under
+transforms Blender users make (parented to a non-uniformly scaled empty, scaled themselves),
+and material values outside [0, 1] that Cycles keeps."""
 import math
 
 import numpy as np
