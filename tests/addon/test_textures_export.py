@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import blender_render as br
+import textured_scene
 from addon import engine, export
 from manyl_core import textures as tx
 
@@ -131,19 +132,7 @@ def test04_textured_emitter_power_is_its_textures_mean(scene):
     import math
     from manyl_core import surface_lights
     from manyl_core.light_arrays import luminance
-    mat = bpy.data.materials.new("Glow")
-    if mat.node_tree is None:
-        mat.use_nodes = True
-    nodes, links = mat.node_tree.nodes, mat.node_tree.links
-    nodes.remove(nodes["Principled BSDF"])
-    emission = nodes.new("ShaderNodeEmission")
-    emission.inputs["Strength"].default_value = 8.0
-    checker = nodes.new("ShaderNodeTexChecker")
-    checker.inputs["Scale"].default_value = 7.0
-    checker.inputs["Color1"].default_value, checker.inputs["Color2"].default_value = (1, 1, 1, 1), (0, 0, 0, 1)
-    links.new(nodes.new("ShaderNodeTexCoord").outputs["UV"], checker.inputs["Vector"])
-    links.new(checker.outputs["Color"], emission.inputs["Color"])
-    links.new(emission.outputs[0], nodes["Material Output"].inputs["Surface"])
+    mat = textured_scene.checker_emission("Glow", 8.0, 7.0, (1, 1, 1, 1), (0, 0, 0, 1))
     quad = br.add_mesh("Glow", [(-1, 0, 0), (1, 0, 0), (1, 0, 1.2), (-1, 0, 1.2)], [(0, 1, 2, 3)], material=mat)
     quad.data.uv_layers.new(name="UVMap").uv.foreach_set("vector", np.array([0, 0, 1, 0, 1, 1, 0, 1], np.float32))
     br.add_camera((0, -4, 0.6), (math.radians(90), 0, 0), 16, 16)

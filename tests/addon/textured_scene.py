@@ -68,6 +68,24 @@ def multiply_into(nodes, links, a, b, target):
     return mix
 
 
+def checker_emission(name: str, strength: float, scale: float, color1, color2):
+    """An Emission material whose colour is a Checker texture (scale `scale`) on the UV map."""
+    mat = bpy.data.materials.new(name)
+    if mat.node_tree is None:   # Blender < 5.0
+        mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    nodes.remove(nodes["Principled BSDF"])
+    em = nodes.new("ShaderNodeEmission")
+    em.inputs["Strength"].default_value = strength
+    ch = nodes.new("ShaderNodeTexChecker")
+    ch.inputs["Scale"].default_value = scale
+    ch.inputs["Color1"].default_value, ch.inputs["Color2"].default_value = color1, color2
+    links.new(nodes.new("ShaderNodeTexCoord").outputs["UV"], ch.inputs["Vector"])
+    links.new(ch.outputs["Color"], em.inputs["Color"])
+    links.new(em.outputs[0], nodes["Material Output"].inputs["Surface"])
+    return mat
+
+
 def build(directory: Path, width: int = 64, height: int = 48, emitter: bool = True):
     directory = Path(directory)
     paths = make_images(directory)
@@ -160,20 +178,7 @@ def build(directory: Path, width: int = 64, height: int = 48, emitter: bool = Tr
     ball.data.materials.append(mat)
 
     if emitter:  # a textured emitter: Emission Color from a checker on UV
-        mat = bpy.data.materials.new("Glow")
-        mat.use_nodes = True
-        nodes, links = mat.node_tree.nodes, mat.node_tree.links
-        nodes.remove(nodes["Principled BSDF"])
-        em = nodes.new("ShaderNodeEmission")
-        em.inputs["Strength"].default_value = 3.0
-        ch = nodes.new("ShaderNodeTexChecker")
-        ch.inputs["Scale"].default_value = 2.0
-        ch.inputs["Color1"].default_value = (1.0, 0.6, 0.2, 1)
-        ch.inputs["Color2"].default_value = (0.05, 0.05, 0.05, 1)
-        uv = nodes.new("ShaderNodeTexCoord")
-        links.new(uv.outputs["UV"], ch.inputs["Vector"])
-        links.new(ch.outputs["Color"], em.inputs["Color"])
-        links.new(em.outputs[0], nodes["Material Output"].inputs["Surface"])
+        mat = checker_emission("Glow", 3.0, 2.0, (1.0, 0.6, 0.2, 1), (0.05, 0.05, 0.05, 1))
         glow = br.add_plane("Glow", size=0.8, material=mat)
         glow.data.uv_layers.new(name="UVMap").uv.foreach_set(
             "vector", np.array([(0, 0), (1, 0), (1, 1), (0, 1)], np.float32).ravel())
