@@ -106,8 +106,10 @@ def area_light(light: Light, count: int, rng: np.random.Generator) -> LightArray
                             spread=spread_tangent(light.spread))
 
 
-#: Points over which textured emitters' triangles are averaged, in all (emissive_triangles).
-TEXTURED_MEAN_POINTS = 1 << 20
+#: Points over which textured emitters' triangles are averaged, in all (emissive_triangles):
+#: about 10 µs a point (a program's evaluation), so 1.3 s; a mesh of more than 8,192 textured
+#: triangles takes 16 a triangle, as before (11k triangles: 1.6 s).
+TEXTURED_MEAN_POINTS = 1 << 17
 
 
 def emissive_triangles(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
