@@ -52,7 +52,7 @@ def mirror_ball_to_equirect(ball: np.ndarray, closest: bool = False) -> np.ndarr
     the equirectangular map envmap_lookup reads, 2R wide and R = min(4H, 2048) high (finer than
     the ball's texels but at its rim, which holds the back hemisphere; a 4K ball gives 8M
     texels): each map pixel's direction d goes to the ball by Cycles' direction_to_mirrorball
-    (kernel/camera/projection.h: d.y −= 1, divided by 2√(−d.y / 2), u = (d.x + 1)/2,
+    (src/kernel/camera/projection.h: d.y −= 1, divided by 2√(−d.y / 2), u = (d.x + 1)/2,
     v = (d.z + 1)/2), read bilinearly (or the nearest texel), clamped at the ball's border."""
     ball = np.asarray(ball, np.float32)
     h, w = ball.shape[:2]
