@@ -21,6 +21,25 @@ def euler_xyz(rotation) -> np.ndarray:
     return m
 
 
+def read_image(img: np.ndarray, u: np.ndarray, v: np.ndarray, closest: bool, wrap_u: bool) -> np.ndarray:
+    """An image (H×W×C, rows from the bottom) at coordinates (u, v) in [0, 1]: the nearest
+    texel, or bilinear between texel centres as Blender's Linear interpolation; v clamps at the
+    border, u wraps around (an equirectangular map) or clamps (`wrap_u` False)."""
+    h, w = img.shape[:2]
+    if closest:
+        x = np.clip((u * w).astype(np.int64), 0, w - 1)
+        y = np.clip((v * h).astype(np.int64), 0, h - 1)
+        return img[y, x].astype(np.float32)
+    fx, fy = u * w - 0.5, v * h - 0.5
+    x0, y0 = np.floor(fx).astype(np.int64), np.floor(fy).astype(np.int64)
+    tx, ty = (fx - x0)[:, None], (fy - y0)[:, None]
+    xa, xb = (x0 % w, (x0 + 1) % w) if wrap_u else (np.clip(x0, 0, w - 1), np.clip(x0 + 1, 0, w - 1))
+    ya, yb = np.clip(y0, 0, h - 1), np.clip(y0 + 1, 0, h - 1)
+    top = img[yb, xa] * (1 - tx) + img[yb, xb] * tx
+    bottom = img[ya, xa] * (1 - tx) + img[ya, xb] * tx
+    return (bottom * (1 - ty) + top * ty).astype(np.float32)
+
+
 def envmap_lookup(world: World, directions: np.ndarray) -> np.ndarray:
     """Radiance of the environment map along world directions (Cycles' equirectangular
     convention: u = 0.5 - atan2(dy, dx) / 2π, v = 0.5 + asin(dz) / π; image rows from the
@@ -28,23 +47,9 @@ def envmap_lookup(world: World, directions: np.ndarray) -> np.ndarray:
     d = np.asarray(directions, np.float64)
     if world.envmap_matrix is not None:
         d = d @ np.asarray(world.envmap_matrix, np.float64).T
-    img = world.envmap
-    h, w, _ = img.shape
     u = 0.5 - np.arctan2(d[:, 1], d[:, 0]) / (2 * np.pi)
     v = 0.5 + np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1])) / np.pi
-    if world.envmap_closest:
-        x = np.clip((u * w).astype(np.int64), 0, w - 1)
-        y = np.clip((v * h).astype(np.int64), 0, h - 1)
-        return img[y, x].astype(np.float32)
-    # Bilinear between pixel centres, as Blender's Linear interpolation: u wraps around, v clamps.
-    fx, fy = u * w - 0.5, v * h - 0.5
-    x0, y0 = np.floor(fx).astype(np.int64), np.floor(fy).astype(np.int64)
-    tx, ty = (fx - x0)[:, None], (fy - y0)[:, None]
-    xa, xb = x0 % w, (x0 + 1) % w
-    ya, yb = np.clip(y0, 0, h - 1), np.clip(y0 + 1, 0, h - 1)
-    top = img[yb, xa] * (1 - tx) + img[yb, xb] * tx
-    bottom = img[ya, xa] * (1 - tx) + img[ya, xb] * tx
-    return (bottom * (1 - ty) + top * ty).astype(np.float32)
+    return read_image(world.envmap, u, v, world.envmap_closest, wrap_u=True)
 
 
 def mirror_ball_to_equirect(ball: np.ndarray, closest: bool = False) -> np.ndarray:
@@ -55,8 +60,7 @@ def mirror_ball_to_equirect(ball: np.ndarray, closest: bool = False) -> np.ndarr
     (src/kernel/camera/projection.h: d.y −= 1, divided by 2√(−d.y / 2), u = (d.x + 1)/2,
     v = (d.z + 1)/2), read bilinearly (or the nearest texel), clamped at the ball's border."""
     ball = np.asarray(ball, np.float32)
-    h, w = ball.shape[:2]
-    rows = int(np.clip(4 * h, 2, 2048))
+    rows = int(np.clip(4 * ball.shape[0], 2, 2048))
     cols = 2 * rows
     v = (np.arange(rows) + 0.5) / rows
     u = (np.arange(cols) + 0.5) / cols
@@ -67,19 +71,7 @@ def mirror_ball_to_equirect(ball: np.ndarray, closest: bool = False) -> np.ndarr
     d[:, 1] -= 1.0
     div = 2.0 * np.sqrt(np.maximum(-0.5 * d[:, 1], 0.0))
     d = np.where((div > 0)[:, None], d / np.where(div > 0, div, 1.0)[:, None], d)
-    bu, bv = 0.5 * (d[:, 0] + 1.0), 0.5 * (d[:, 2] + 1.0)
-    if closest:
-        x = np.clip((bu * w).astype(np.int64), 0, w - 1)
-        y = np.clip((bv * h).astype(np.int64), 0, h - 1)
-        return ball[y, x].reshape(rows, cols, -1)
-    fx, fy = bu * w - 0.5, bv * h - 0.5
-    x0, y0 = np.floor(fx).astype(np.int64), np.floor(fy).astype(np.int64)
-    tx, ty = (fx - x0)[:, None], (fy - y0)[:, None]
-    xa, xb = np.clip(x0, 0, w - 1), np.clip(x0 + 1, 0, w - 1)
-    ya, yb = np.clip(y0, 0, h - 1), np.clip(y0 + 1, 0, h - 1)
-    top = ball[yb, xa] * (1 - tx) + ball[yb, xb] * tx
-    bottom = ball[ya, xa] * (1 - tx) + ball[ya, xb] * tx
-    return (bottom * (1 - ty) + top * ty).astype(np.float32).reshape(rows, cols, -1)
+    return read_image(ball, 0.5 * (d[:, 0] + 1.0), 0.5 * (d[:, 2] + 1.0), closest, wrap_u=False).reshape(rows, cols, -1)
 
 
 #: An 8-bit sRGB map is interpolated in its encoded values and decoded after (Cycles:
@@ -92,20 +84,14 @@ SRGB_UPSAMPLED_TEXELS = 4_000_000
 
 def upsample_encoded(img: np.ndarray) -> np.ndarray:
     """An equirectangular map (H×W×C, rows from the bottom) upsampled k× per axis by
-    envmap_lookup's bilinear rule (between texel centres, u wrapping, v clamped), k the largest
-    of 1…4 that keeps it within SRGB_UPSAMPLED_TEXELS."""
+    envmap_lookup's bilinear rule (read_image: u wrapping, v clamped), k the largest of 1…4 that
+    keeps it within SRGB_UPSAMPLED_TEXELS."""
     h, w = img.shape[:2]
     k = int(max(1, min(4, np.floor(np.sqrt(SRGB_UPSAMPLED_TEXELS / max(h * w, 1))))))
     if k == 1:
         return img
-    fx = (np.arange(w * k) + 0.5) / k - 0.5
-    fy = (np.arange(h * k) + 0.5) / k - 0.5
-    x0, y0 = np.floor(fx).astype(np.int64), np.floor(fy).astype(np.int64)
-    tx, ty = (fx - x0)[None, :, None], (fy - y0)[:, None, None]
-    xa, xb = x0 % w, (x0 + 1) % w
-    ya, yb = np.clip(y0, 0, h - 1), np.clip(y0 + 1, 0, h - 1)
-    rows = img[ya] * (1 - ty) + img[yb] * ty
-    return (rows[:, xa] * (1 - tx) + rows[:, xb] * tx).astype(np.float32)
+    v, u = np.meshgrid((np.arange(h * k) + 0.5) / (h * k), (np.arange(w * k) + 0.5) / (w * k), indexing="ij")
+    return read_image(img, u.ravel(), v.ravel(), closest=False, wrap_u=True).reshape(h * k, w * k, -1)
 
 
 def background_radiance(world: World, directions: np.ndarray) -> np.ndarray:
