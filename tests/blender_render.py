@@ -41,6 +41,27 @@ def add_mesh(name, verts, faces, material=None, location=(0, 0, 0)):
     return ob
 
 
+def add_box(name, half_x, half_y, height, material=None, location=(0, 0, 0)):
+    """A box x ∈ ±half_x, y ∈ ±half_y, z ∈ [0, height] about `location` (its base's centre)."""
+    x, y, z = half_x, half_y, height
+    return add_mesh(name, [(-x, -y, 0), (x, -y, 0), (x, y, 0), (-x, y, 0), (-x, -y, z), (x, -y, z), (x, y, z), (-x, y, z)],
+                    [(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)],
+                    material, location)
+
+
+def add_room(half_x, half_y, height, material=None):
+    """A closed room x ∈ ±half_x, y ∈ ±half_y, z ∈ [0, height]: six quads (floor, ceiling, back,
+    front, left, right) of `material`."""
+    x, y, z = half_x, half_y, height
+    quads = {"floor": [(-x, -y, 0), (x, -y, 0), (x, y, 0), (-x, y, 0)],
+             "ceiling": [(-x, -y, z), (x, -y, z), (x, y, z), (-x, y, z)],
+             "back": [(-x, y, 0), (x, y, 0), (x, y, z), (-x, y, z)],
+             "front": [(-x, -y, 0), (x, -y, 0), (x, -y, z), (-x, -y, z)],
+             "left": [(-x, -y, 0), (-x, y, 0), (-x, y, z), (-x, -y, z)],
+             "right": [(x, -y, 0), (x, y, 0), (x, y, z), (x, -y, z)]}
+    return [add_mesh(name, verts, [(0, 1, 2, 3)], material) for name, verts in quads.items()]
+
+
 def add_plane(name="Plane", size=4.0, z=0.0, material=None):
     s = size / 2
     return add_mesh(name, [(-s, -s, z), (s, -s, z), (s, s, z), (-s, s, z)], [(0, 1, 2, 3)], material)

@@ -22,11 +22,7 @@ def floor_wall_box(scene):
                 material=diffuse_material("floor", (0.6, 0.6, 0.6)))
     br.add_mesh("Wall", [(-8, 2, 0), (8, 2, 0), (8, 2, 6), (-8, 2, 6)], [(0, 1, 2, 3)],
                 material=diffuse_material("wall", (0.7, 0.6, 0.4)))
-    s = 0.4
-    br.add_mesh("Box", [(-s, -s, 0), (s, -s, 0), (s, s, 0), (-s, s, 0), (-s, -s, 2 * s), (s, -s, 2 * s), (s, s, 2 * s),
-                        (-s, s, 2 * s)],
-                [(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)],
-                material=diffuse_material("box", (0.8, 0.2, 0.2)), location=(0.5, 0, 0))
+    br.add_box("Box", 0.4, 0.4, 0.8, diffuse_material("box", (0.8, 0.2, 0.2)), location=(0.5, 0, 0))
     br.add_camera((0, -7, 3), (math.radians(72.6), 0, 0), 64, 48, lens=35)
     scene.render.engine = "MANYLIGHTS"
     scene.manyl.indirect = False

@@ -16,10 +16,7 @@ CYCLES_SAMPLES = 1024
 def edge_scene(scene):
     """A red box on a grey ground under a point light of radius 0 (hard shadow), 48×36."""
     br.add_plane("Ground", size=8.0, material=diffuse_material("g", (0.5, 0.5, 0.5)))
-    br.add_mesh("Box", [(-0.5, -0.5, 0), (0.5, -0.5, 0), (0.5, 0.5, 0), (-0.5, 0.5, 0),
-                        (-0.5, -0.5, 1), (0.5, -0.5, 1), (0.5, 0.5, 1), (-0.5, 0.5, 1)],
-                [(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)],
-                material=diffuse_material("b", (0.7, 0.3, 0.2)), location=(0.2, 0.3, 0))
+    br.add_box("Box", 0.5, 0.5, 1.0, diffuse_material("b", (0.7, 0.3, 0.2)), location=(0.2, 0.3, 0))
     br.add_camera((0, -4, 3), (math.radians(55), 0, math.radians(8)), 48, 36)
     br.add_light("Point", "POINT", (1.5, -1, 3), energy=300.0, shadow_soft_size=0.0)
     scene.render.engine = "MANYLIGHTS"

@@ -22,15 +22,7 @@ LIGHTS = 400
 def sphere_light_room(scene, radius: float):
     """An 8 × 6 × 3 m room of albedo 0.7 (closed: the camera is inside), LIGHTS point lights of
     `radius` 1.6–2.9 m high, 64×48."""
-    walls = diffuse_material("walls", (0.7, 0.7, 0.7))
-    quads = {"floor": [(-4, -3, 0), (4, -3, 0), (4, 3, 0), (-4, 3, 0)],
-             "ceiling": [(-4, -3, 3), (4, -3, 3), (4, 3, 3), (-4, 3, 3)],
-             "back": [(-4, 3, 0), (4, 3, 0), (4, 3, 3), (-4, 3, 3)],
-             "front": [(-4, -3, 0), (4, -3, 0), (4, -3, 3), (-4, -3, 3)],
-             "left": [(-4, -3, 0), (-4, 3, 0), (-4, 3, 3), (-4, -3, 3)],
-             "right": [(4, -3, 0), (4, 3, 0), (4, 3, 3), (4, -3, 3)]}
-    for name, verts in quads.items():
-        br.add_mesh(name, verts, [(0, 1, 2, 3)], material=walls)
+    br.add_room(4, 3, 3, diffuse_material("walls", (0.7, 0.7, 0.7)))
     rng = random.Random(1)
     for i in range(LIGHTS):
         br.add_light(f"P{i}", "POINT", (rng.uniform(-3.8, 3.8), rng.uniform(-2.8, 2.8), rng.uniform(1.6, 2.9)),
@@ -71,10 +63,7 @@ def test02_soft_falloff_on_and_off_as_in_cycles(scene, soft):
     tenth of the pixels (right below the light, where the two differ by 60 %). Measured: soft
     on 1.0011 / 1.0043, off 0.9997 / 1.0016 (soft on read as the sphere: 1.2775 / 1.4406)."""
     br.add_plane("Floor", size=6.0, material=diffuse_material("floor", (0.6, 0.6, 0.6)))
-    br.add_mesh("Box", [(-0.3, -0.3, 0), (0.3, -0.3, 0), (0.3, 0.3, 0), (-0.3, 0.3, 0),
-                        (-0.3, -0.3, 0.6), (0.3, -0.3, 0.6), (0.3, 0.3, 0.6), (-0.3, 0.3, 0.6)],
-                [(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)],
-                material=diffuse_material("box", (0.7, 0.4, 0.3)), location=(0.9, 0.4, 0))
+    br.add_box("Box", 0.3, 0.3, 0.6, diffuse_material("box", (0.7, 0.4, 0.3)), location=(0.9, 0.4, 0))
     light = br.add_light("Bulb", "POINT", (0.0, 0.0, 0.5), energy=150.0, shadow_soft_size=0.4)
     light.data.use_soft_falloff = soft
     br.add_camera((0, -3.2, 2.6), (math.radians(52), 0, 0), 64, 48)
@@ -95,14 +84,7 @@ def test03_soft_falloff_lights_its_first_bounce_as_in_cycles(scene):
     """Indirect light from a soft-falloff light near the floor of a small closed room (4
     bounces): the light paths' first hits get its falloff t²/(t² + r²) too (vpl.py), so the
     room's image mean is within 3 % of Cycles'. Measured: 0.989 (1.073 without the paths' falloff)."""
-    walls = diffuse_material("walls", (0.7, 0.7, 0.7))
-    for name, verts in {"floor": [(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)],
-                        "ceiling": [(-1, -1, 2), (1, -1, 2), (1, 1, 2), (-1, 1, 2)],
-                        "back": [(-1, 1, 0), (1, 1, 0), (1, 1, 2), (-1, 1, 2)],
-                        "front": [(-1, -1, 0), (1, -1, 0), (1, -1, 2), (-1, -1, 2)],
-                        "left": [(-1, -1, 0), (-1, 1, 0), (-1, 1, 2), (-1, -1, 2)],
-                        "right": [(1, -1, 0), (1, 1, 0), (1, 1, 2), (1, -1, 2)]}.items():
-        br.add_mesh(name, verts, [(0, 1, 2, 3)], material=walls)
+    br.add_room(1, 1, 2, diffuse_material("walls", (0.7, 0.7, 0.7)))
     br.add_light("Bulb", "POINT", (0.3, 0.5, 0.45), energy=60.0, shadow_soft_size=0.3)
     br.add_camera((0.0, -0.95, 1.3), (math.radians(70), 0, 0), 64, 48, lens=14)
     scene.render.engine = "MANYLIGHTS"

@@ -30,11 +30,7 @@ def sky_with_a_sun_spot(width=64, height=32) -> np.ndarray:
 def occluder_under_world(scene, image_path, projection):
     br.add_mesh("Floor", [(-8, -8, 0), (8, -8, 0), (8, 8, 0), (-8, 8, 0)], [(0, 1, 2, 3)],
                 material=diffuse_material("floor", (0.6, 0.6, 0.6)))
-    s = 0.5
-    br.add_mesh("Box", [(-s, -s, 0), (s, -s, 0), (s, s, 0), (-s, s, 0), (-s, -s, 1.6), (s, -s, 1.6), (s, s, 1.6),
-                        (-s, s, 1.6)],
-                [(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)],
-                material=diffuse_material("box", (0.7, 0.3, 0.2)))
+    br.add_box("Box", 0.5, 0.5, 1.6, diffuse_material("box", (0.7, 0.3, 0.2)))
     br.add_camera((0, -6, 4), (math.radians(56), 0, 0), 64, 48)
     tree = scene.world.node_tree
     env = tree.nodes.new("ShaderNodeTexEnvironment")
