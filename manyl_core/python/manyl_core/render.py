@@ -431,14 +431,13 @@ class Renderer:
             """The tile's gather points, shaded. Edge sampling (edges.py): the first pass shades
             the pixels' centres, the second the filter samples of the pixels chosen then."""
             t0 = time.perf_counter()
+            pixels = tiles[i]
             if self.edge_spp:
-                pixels = tiles[i]
                 counts = self.pixel_spp[pixels] if edge_pass else np.ones(len(pixels), np.int64)
                 if edge_pass:
                     pixels, counts = pixels[counts > 1], counts[counts > 1]
                 parts = self._edge_gathers(pixels, counts)
             else:
-                pixels = tiles[i]
                 parts = [gather_points(scene, self.tracer, pixels=pixels, **settings.camera_samples())
                          if gathers is None else gathers[i]]
             seconds = time.perf_counter() - t0
